@@ -1,0 +1,382 @@
+//! One airframe model for every vehicle: rigid-body mass properties plus a list of rotors
+//! described as data (Appendix E of the thesis in general form).
+//!
+//! Rotor `i` has a position `r_i` (body frame, from the centre of mass), a unit thrust axis
+//! `n_i`, a spin sign `s_i` (+1 when the rotor's angular velocity points along `+n_i`), a
+//! thrust coefficient `b_i`, a drag-torque coefficient `d_i` and a rotor inertia `J_i`.
+//! At rotor speed `W_i >= 0` it contributes, in the body frame:
+//! - thrust force `F_i = b_i W_i^2 n_i`
+//! - moment of the thrust `r_i x F_i`
+//! - reaction (drag) torque `-s_i d_i W_i^2 n_i`
+//! - gyroscopic torque `-s_i J_i W_i (w x n_i)` (the rotor's angular momentum carried by the
+//!   body's rotation `w`)
+//!
+//! The motion matrix `E_B` (6 x N) maps `W^2` to the wrench `[F; M]` without the gyroscopic
+//! part (which depends on the body rate); its pseudo-inverse is the control allocation.
+
+use crate::aero::BodyAerodynamics;
+use crate::effects::Effects;
+use crate::error::{require_non_negative, require_positive, ModelError};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3, Vector6};
+use serde::{Deserialize, Serialize};
+
+/// Direction of rotation about the rotor's own thrust axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Spin {
+    /// Counter-clockwise seen from the tip of the thrust axis (from above for a lifting rotor):
+    /// angular velocity along `+n`, reaction torque along `-n`.
+    Ccw,
+    /// Clockwise seen from the tip of the thrust axis.
+    Cw,
+}
+
+impl Spin {
+    /// `s_i`: +1 for counter-clockwise, -1 for clockwise.
+    pub fn sign(self) -> f64 {
+        match self {
+            Spin::Ccw => 1.0,
+            Spin::Cw => -1.0,
+        }
+    }
+}
+
+/// One rotor: geometry and aerodynamic/inertial coefficients.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rotor {
+    /// Position of the hub relative to the centre of mass, body frame (m).
+    pub position_m: Vector3<f64>,
+    /// Unit thrust axis, body frame.
+    pub axis: Vector3<f64>,
+    pub spin: Spin,
+    /// b: thrust `b W^2` (N s^2).
+    pub thrust_coefficient_n_s2: f64,
+    /// d: reaction torque `d W^2` (N m s^2).
+    pub drag_torque_coefficient_n_m_s2: f64,
+    /// J_TP: inertia of the spinning parts seen at the propeller (kg m^2).
+    pub rotor_inertia_kg_m2: f64,
+    pub diameter_m: f64,
+    pub max_speed_rad_s: f64,
+}
+
+impl Rotor {
+    /// Validates and normalises one rotor; `index` (0-based) names it in errors as `rotor[i+1]`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        index: usize,
+        position_m: Vector3<f64>,
+        axis: Vector3<f64>,
+        spin: Spin,
+        thrust_coefficient_n_s2: f64,
+        drag_torque_coefficient_n_m_s2: f64,
+        rotor_inertia_kg_m2: f64,
+        diameter_m: f64,
+        max_speed_rad_s: f64,
+    ) -> Result<Rotor, ModelError> {
+        let name = |field: &str| format!("rotor[{}].{field}", index + 1);
+        for (k, value) in position_m.iter().enumerate() {
+            crate::error::require_finite(&format!("{}[{k}]", name("position_m")), *value)?;
+        }
+        for (k, value) in axis.iter().enumerate() {
+            crate::error::require_finite(&format!("{}[{k}]", name("axis")), *value)?;
+        }
+        let length = axis.norm();
+        if length < 1e-9 {
+            return Err(ModelError::out_of_range(
+                name("axis (length)"),
+                length,
+                "a non-zero vector",
+            ));
+        }
+        require_positive(&name("thrust_coefficient_n_s2"), thrust_coefficient_n_s2)?;
+        require_non_negative(
+            &name("drag_torque_coefficient_n_m_s2"),
+            drag_torque_coefficient_n_m_s2,
+        )?;
+        require_non_negative(&name("rotor_inertia_kg_m2"), rotor_inertia_kg_m2)?;
+        require_positive(&name("diameter_m"), diameter_m)?;
+        require_positive(&name("max_speed_rad_s"), max_speed_rad_s)?;
+        Ok(Rotor {
+            position_m,
+            axis: axis / length,
+            spin,
+            thrust_coefficient_n_s2,
+            drag_torque_coefficient_n_m_s2,
+            rotor_inertia_kg_m2,
+            diameter_m,
+            max_speed_rad_s,
+        })
+    }
+
+    /// The column of `E_B` for this rotor: the wrench per unit `W^2`.
+    pub fn wrench_per_speed_squared(&self) -> Vector6<f64> {
+        let force = self.thrust_coefficient_n_s2 * self.axis;
+        let torque = self.position_m.cross(&force)
+            - self.spin.sign() * self.drag_torque_coefficient_n_m_s2 * self.axis;
+        Vector6::new(force.x, force.y, force.z, torque.x, torque.y, torque.z)
+    }
+}
+
+/// Advance ratio `J = V_axial / (n D)`, `n = W / (2 pi)` rev/s; 0 when the rotor is stopped.
+pub fn advance_ratio(axial_airspeed_m_s: f64, rotor_speed_rad_s: f64, diameter_m: f64) -> f64 {
+    let revolutions_per_s = rotor_speed_rad_s.abs() / (2.0 * std::f64::consts::PI);
+    if revolutions_per_s * diameter_m < 1e-9 {
+        0.0
+    } else {
+        axial_airspeed_m_s / (revolutions_per_s * diameter_m)
+    }
+}
+
+/// A force and a torque about the centre of mass, both in the body frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Wrench {
+    pub force_n: Vector3<f64>,
+    pub torque_n_m: Vector3<f64>,
+}
+
+impl std::ops::AddAssign for Wrench {
+    fn add_assign(&mut self, other: Wrench) {
+        self.force_n += other.force_n;
+        self.torque_n_m += other.torque_n_m;
+    }
+}
+
+/// What the rotors see of the flow and the floor at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RotorEnvironment {
+    /// Velocity of the centre of mass relative to the air, body frame (m/s).
+    pub airspeed_body_m_s: Vector3<f64>,
+    /// Body angular velocity (rad/s).
+    pub angular_velocity_body_rad_s: Vector3<f64>,
+    /// Height of the centre of mass above the floor (m).
+    pub height_m: f64,
+    /// The world up axis expressed in the body frame (for the rotors' heights).
+    pub world_up_in_body: Vector3<f64>,
+}
+
+/// Mass properties, rotors, body aerodynamics and the switchable effects of one vehicle.
+#[derive(Debug, Clone)]
+pub struct Airframe {
+    pub name: String,
+    pub mass_kg: f64,
+    pub inertia_kg_m2: Matrix3<f64>,
+    pub inertia_inverse: Matrix3<f64>,
+    pub rotors: Vec<Rotor>,
+    pub aerodynamics: BodyAerodynamics,
+    pub effects: Effects,
+    pub air_density_kg_m3: f64,
+    pub gravity_m_s2: f64,
+}
+
+impl Airframe {
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        name: String,
+        mass_kg: f64,
+        inertia_kg_m2: Matrix3<f64>,
+        rotors: Vec<Rotor>,
+        aerodynamics: BodyAerodynamics,
+        effects: Effects,
+        air_density_kg_m3: f64,
+        gravity_m_s2: f64,
+    ) -> Result<Airframe, ModelError> {
+        require_positive("body.mass_kg", mass_kg)?;
+        for (k, value) in inertia_kg_m2.iter().enumerate() {
+            crate::error::require_finite(
+                &format!("body.inertia_kg_m2[{}][{}]", k % 3, k / 3),
+                *value,
+            )?;
+        }
+        for (k, label) in ["xx", "yy", "zz"].iter().enumerate() {
+            require_positive(
+                &format!("body.inertia_{label}_kg_m2"),
+                inertia_kg_m2[(k, k)],
+            )?;
+        }
+        let eigenvalues = inertia_kg_m2.symmetric_eigenvalues();
+        let smallest = eigenvalues.min();
+        if smallest <= 0.0 {
+            return Err(ModelError::invalid(
+                "body.inertia_kg_m2",
+                format!("not positive definite: smallest principal moment {smallest:e} kg m^2 (must be > 0)"),
+            ));
+        }
+        // A physical body also satisfies the triangle inequality of principal moments.
+        let (a, b, c) = (eigenvalues[0], eigenvalues[1], eigenvalues[2]);
+        if a + b < c * (1.0 - 1e-9) || a + c < b * (1.0 - 1e-9) || b + c < a * (1.0 - 1e-9) {
+            return Err(ModelError::invalid(
+                "body.inertia_kg_m2",
+                format!("principal moments {a:e}, {b:e}, {c:e} violate the triangle inequality (I1 + I2 >= I3)"),
+            ));
+        }
+        if rotors.is_empty() {
+            return Err(ModelError::invalid(
+                "rotor",
+                "an airframe needs at least one rotor",
+            ));
+        }
+        for i in 0..rotors.len() {
+            for j in (i + 1)..rotors.len() {
+                let same_place = (rotors[i].position_m - rotors[j].position_m).norm() < 1e-6;
+                let same_axis = (rotors[i].axis - rotors[j].axis).norm() < 1e-6;
+                if same_place && same_axis {
+                    return Err(ModelError::invalid(
+                        format!("rotor[{}].position_m", j + 1),
+                        format!(
+                            "rotor {} and rotor {} are at the same position {:?} on the same axis",
+                            i + 1,
+                            j + 1,
+                            rotors[i].position_m.as_slice()
+                        ),
+                    ));
+                }
+            }
+        }
+        require_positive("body.air_density_kg_m3", air_density_kg_m3)?;
+        require_positive("body.gravity_m_s2", gravity_m_s2)?;
+        effects.validate()?;
+        let inertia_inverse = inertia_kg_m2
+            .try_inverse()
+            .ok_or_else(|| ModelError::invalid("body.inertia_kg_m2", "singular"))?;
+        Ok(Airframe {
+            name,
+            mass_kg,
+            inertia_kg_m2,
+            inertia_inverse,
+            rotors,
+            aerodynamics,
+            effects,
+            air_density_kg_m3,
+            gravity_m_s2,
+        })
+    }
+
+    pub fn rotor_count(&self) -> usize {
+        self.rotors.len()
+    }
+
+    /// The motion matrix `E_B` (6 x N): wrench `[F; M] = E_B W^2`, computed from the rotor data.
+    pub fn motion_matrix(&self) -> DMatrix<f64> {
+        let mut matrix = DMatrix::zeros(6, self.rotors.len());
+        for (column, rotor) in self.rotors.iter().enumerate() {
+            matrix.set_column(column, &rotor.wrench_per_speed_squared());
+        }
+        matrix
+    }
+
+    /// Moore-Penrose pseudo-inverse of `E_B` (N x 6): the minimum-norm `W^2` for a wrench.
+    pub fn allocation_matrix(&self) -> DMatrix<f64> {
+        self.motion_matrix()
+            .pseudo_inverse(1e-12)
+            .expect("the SVD pseudo-inverse of a finite matrix exists")
+    }
+
+    /// Squared rotor speeds that produce `wrench` (least squares where it is not reachable).
+    pub fn allocate(&self, wrench: &Vector6<f64>) -> DVector<f64> {
+        self.allocation_matrix() * DVector::from_column_slice(wrench.as_slice())
+    }
+
+    /// Rotor forces and torques at the given rotor speeds (rad/s; negative speeds count as 0
+    /// because the propellers are unidirectional), with every enabled rotor effect.
+    pub fn rotor_wrench(
+        &self,
+        rotor_speeds_rad_s: &[f64],
+        environment: &RotorEnvironment,
+    ) -> Wrench {
+        let effects = &self.effects;
+        let omega = environment.angular_velocity_body_rad_s;
+        let mut total = Wrench::default();
+        for (rotor, &commanded_speed) in self.rotors.iter().zip(rotor_speeds_rad_s) {
+            let speed = commanded_speed.clamp(0.0, rotor.max_speed_rad_s);
+            let mut thrust = rotor.thrust_coefficient_n_s2 * speed * speed;
+            // Hub velocity relative to the air, split along and across the rotor axis.
+            let hub_airspeed = environment.airspeed_body_m_s + omega.cross(&rotor.position_m);
+            let axial_airspeed = hub_airspeed.dot(&rotor.axis);
+            if effects.advance_ratio.enabled {
+                let j = advance_ratio(axial_airspeed, speed, rotor.diameter_m);
+                let ratio = 1.0
+                    + effects.advance_ratio.ct_ratio_linear * j
+                    + effects.advance_ratio.ct_ratio_quadratic * j * j;
+                thrust *= ratio.max(0.0);
+            }
+            if effects.induced_inflow.enabled {
+                thrust = (thrust - effects.induced_inflow.coefficient_kg * speed * axial_airspeed)
+                    .max(0.0);
+            }
+            if effects.ground_effect.enabled {
+                let rotor_height =
+                    environment.height_m + environment.world_up_in_body.dot(&rotor.position_m);
+                let radius = 0.5 * rotor.diameter_m;
+                // Cheeseman-Bennett, limited at h = R/2 where it would otherwise diverge; only
+                // for rotors that blow towards the floor.
+                let facing_floor = rotor.axis.dot(&environment.world_up_in_body);
+                if facing_floor > 0.0 {
+                    let height = rotor_height.max(0.5 * radius);
+                    let ratio = radius / (4.0 * height);
+                    thrust /=
+                        1.0 - effects.ground_effect.coefficient * facing_floor * ratio * ratio;
+                }
+            }
+            let mut force = thrust * rotor.axis;
+            if effects.rotor_drag.enabled {
+                let in_plane = hub_airspeed - axial_airspeed * rotor.axis;
+                force -= effects.rotor_drag.coefficient_kg * speed * in_plane;
+            }
+            let spin = rotor.spin.sign();
+            // The reaction torque scales with the thrust changes in the same way (the effects
+            // above act on the blade's inflow, which changes lift and drag together).
+            let torque_ratio =
+                thrust / (rotor.thrust_coefficient_n_s2 * speed * speed).max(f64::MIN_POSITIVE);
+            let reaction = if speed > 0.0 {
+                -spin
+                    * rotor.drag_torque_coefficient_n_m_s2
+                    * speed
+                    * speed
+                    * torque_ratio
+                    * rotor.axis
+            } else {
+                Vector3::zeros()
+            };
+            let gyroscopic = -spin * rotor.rotor_inertia_kg_m2 * speed * omega.cross(&rotor.axis);
+            total += Wrench {
+                force_n: force,
+                torque_n_m: rotor.position_m.cross(&force) + reaction + gyroscopic,
+            };
+        }
+        total
+    }
+
+    /// Body aerodynamic and parasitic drag forces for an airspeed (body frame).
+    pub fn body_wrench(&self, airspeed_body_m_s: &Vector3<f64>) -> Wrench {
+        let mut force = self
+            .aerodynamics
+            .force(airspeed_body_m_s, self.air_density_kg_m3);
+        if self.effects.parasitic_drag.enabled {
+            let speed = airspeed_body_m_s.norm();
+            for k in 0..3 {
+                force[k] -= 0.5
+                    * self.air_density_kg_m3
+                    * self.effects.parasitic_drag.area_m2[k]
+                    * speed
+                    * airspeed_body_m_s[k];
+            }
+        }
+        Wrench {
+            force_n: force,
+            torque_n_m: Vector3::zeros(),
+        }
+    }
+
+    /// Total thrust the rotors can give at full speed along body z (N).
+    pub fn max_vertical_thrust_n(&self) -> f64 {
+        self.rotors
+            .iter()
+            .map(|r| {
+                r.thrust_coefficient_n_s2
+                    * r.max_speed_rad_s
+                    * r.max_speed_rad_s
+                    * r.axis.z.max(0.0)
+            })
+            .sum()
+    }
+}

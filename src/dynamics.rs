@@ -1,0 +1,316 @@
+//! 6-DOF Newton-Euler rigid body in the body frame, thesis (2-21) with the Coriolis terms kept:
+//!
+//! ```text
+//! p'  = R(q) v                       position, world frame (x, y horizontal, z up)
+//! q'  = 1/2 q (x) (0, w)             unit quaternion, body to world
+//! m (v' + w x v) = F_rotors + F_body + R^T m g_world
+//! I w' + w x (I w) = T_rotors
+//! ```
+//!
+//! `v` and `w` are the body-frame linear and angular velocity (body x forward, y left, z up).
+//! Forces use the airspeed `v - R^T wind`, not the ground speed.
+//!
+//! Integration is the classical fourth-order Runge-Kutta method with fixed sub-steps that land
+//! exactly on the requested end time; the quaternion is renormalised after every sub-step so
+//! that it cannot drift from unit length. Fixed steps keep every run bit-for-bit repeatable
+//! (FMU rollback, serialised states), and RK4 integrates free fall exactly (its solution is a
+//! polynomial of degree 2).
+//!
+//! Ground contact: the floor is `z = 0`. A vehicle on the floor stays there, at rest, until
+//! the upward force of the rotors exceeds its weight; a vehicle that reaches the floor stops
+//! there (perfectly inelastic: no bounce), levels out keeping its heading, and never reports
+//! `z < 0`.
+
+use crate::airframe::{Airframe, RotorEnvironment, Wrench};
+use nalgebra::{UnitQuaternion, Vector3};
+
+/// The rigid-body state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RigidBodyState {
+    /// Position of the centre of mass, world frame (m).
+    pub position_m: Vector3<f64>,
+    /// Attitude: rotates body vectors into the world frame.
+    pub attitude: UnitQuaternion<f64>,
+    /// Velocity of the centre of mass, body frame (m/s).
+    pub velocity_body_m_s: Vector3<f64>,
+    /// Angular velocity, body frame (rad/s).
+    pub angular_velocity_body_rad_s: Vector3<f64>,
+}
+
+impl Default for RigidBodyState {
+    fn default() -> Self {
+        RigidBodyState {
+            position_m: Vector3::zeros(),
+            attitude: UnitQuaternion::identity(),
+            velocity_body_m_s: Vector3::zeros(),
+            angular_velocity_body_rad_s: Vector3::zeros(),
+        }
+    }
+}
+
+impl RigidBodyState {
+    /// A state at rest at a position with Z-Y-X Euler angles (rad).
+    pub fn at_rest(position_m: Vector3<f64>, roll_rad: f64, pitch_rad: f64, yaw_rad: f64) -> Self {
+        RigidBodyState {
+            position_m,
+            attitude: UnitQuaternion::from_euler_angles(roll_rad, pitch_rad, yaw_rad),
+            ..Default::default()
+        }
+    }
+
+    /// Velocity in the world frame (m/s).
+    pub fn velocity_world_m_s(&self) -> Vector3<f64> {
+        self.attitude * self.velocity_body_m_s
+    }
+
+    /// Z-Y-X Euler angles `(phi, theta, psi)` (rad), derived from the quaternion.
+    pub fn euler_angles(&self) -> (f64, f64, f64) {
+        self.attitude.euler_angles()
+    }
+
+    fn to_array(self) -> [f64; 13] {
+        let q = self.attitude.quaternion();
+        let (p, v, w) = (
+            self.position_m,
+            self.velocity_body_m_s,
+            self.angular_velocity_body_rad_s,
+        );
+        [
+            p.x, p.y, p.z, q.w, q.i, q.j, q.k, v.x, v.y, v.z, w.x, w.y, w.z,
+        ]
+    }
+
+    /// Builds a state from raw components; the quaternion is normalised.
+    fn from_array(a: &[f64; 13]) -> Self {
+        RigidBodyState {
+            position_m: Vector3::new(a[0], a[1], a[2]),
+            attitude: UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                a[3], a[4], a[5], a[6],
+            )),
+            velocity_body_m_s: Vector3::new(a[7], a[8], a[9]),
+            angular_velocity_body_rad_s: Vector3::new(a[10], a[11], a[12]),
+        }
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.to_array().iter().all(|x| x.is_finite())
+    }
+}
+
+/// Inputs held constant over a step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlantInputs {
+    /// Rotor speeds in the airframe's rotor order (rad/s).
+    pub rotor_speeds_rad_s: Vec<f64>,
+    /// Wind velocity, world frame (m/s).
+    pub wind_world_m_s: Vector3<f64>,
+}
+
+impl PlantInputs {
+    pub fn hovering(rotor_speeds_rad_s: Vec<f64>) -> Self {
+        PlantInputs {
+            rotor_speeds_rad_s,
+            wind_world_m_s: Vector3::zeros(),
+        }
+    }
+}
+
+/// Everything the right-hand side computes at one state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Evaluation {
+    /// Body-frame airspeed (m/s).
+    pub airspeed_body_m_s: Vector3<f64>,
+    /// Rotor plus body aerodynamic wrench, body frame (no gravity).
+    pub wrench: Wrench,
+    /// Linear acceleration `v'` in the body frame (m/s^2).
+    pub velocity_rate_body_m_s2: Vector3<f64>,
+    /// Angular acceleration `w'` (rad/s^2).
+    pub angular_acceleration_rad_s2: Vector3<f64>,
+    /// Specific force (what an ideal accelerometer at the centre of mass reads), body frame.
+    pub specific_force_body_m_s2: Vector3<f64>,
+}
+
+/// A multirotor: an airframe, its state and the floor.
+#[derive(Debug, Clone)]
+pub struct Multirotor {
+    pub airframe: Airframe,
+    pub state: RigidBodyState,
+    /// Resting on the floor (the contact constraint is active).
+    pub on_ground: bool,
+    pub time_s: f64,
+}
+
+impl Multirotor {
+    /// Starts at `state`; a vehicle placed at `z <= 0` starts on the floor at `z = 0`.
+    pub fn new(airframe: Airframe, state: RigidBodyState) -> Self {
+        let mut vehicle = Multirotor {
+            airframe,
+            state,
+            on_ground: false,
+            time_s: 0.0,
+        };
+        if vehicle.state.position_m.z <= 0.0 {
+            vehicle.touch_down();
+        }
+        vehicle
+    }
+
+    /// Right-hand side of the equations of motion at a state (free flight).
+    pub fn evaluate(&self, state: &RigidBodyState, inputs: &PlantInputs) -> Evaluation {
+        let airframe = &self.airframe;
+        let world_to_body = state.attitude.inverse();
+        let airspeed_body = state.velocity_body_m_s - world_to_body * inputs.wind_world_m_s;
+        let environment = RotorEnvironment {
+            airspeed_body_m_s: airspeed_body,
+            angular_velocity_body_rad_s: state.angular_velocity_body_rad_s,
+            height_m: state.position_m.z,
+            world_up_in_body: world_to_body * Vector3::z(),
+        };
+        let mut wrench = airframe.rotor_wrench(&inputs.rotor_speeds_rad_s, &environment);
+        wrench += airframe.body_wrench(&airspeed_body);
+        let gravity_body = world_to_body * Vector3::new(0.0, 0.0, -airframe.gravity_m_s2);
+        let omega = state.angular_velocity_body_rad_s;
+        let specific_force = wrench.force_n / airframe.mass_kg;
+        let velocity_rate = specific_force + gravity_body - omega.cross(&state.velocity_body_m_s);
+        let inertia = &airframe.inertia_kg_m2;
+        let angular_acceleration =
+            airframe.inertia_inverse * (wrench.torque_n_m - omega.cross(&(inertia * omega)));
+        Evaluation {
+            airspeed_body_m_s: airspeed_body,
+            wrench,
+            velocity_rate_body_m_s2: velocity_rate,
+            angular_acceleration_rad_s2: angular_acceleration,
+            specific_force_body_m_s2: specific_force,
+        }
+    }
+
+    fn derivative(&self, state: &RigidBodyState, inputs: &PlantInputs) -> [f64; 13] {
+        let evaluation = self.evaluate(state, inputs);
+        let position_rate = state.attitude * state.velocity_body_m_s;
+        let q = state.attitude.quaternion();
+        let w = state.angular_velocity_body_rad_s;
+        // q' = 1/2 q (x) (0, w)
+        let qw_rate = -0.5 * (q.i * w.x + q.j * w.y + q.k * w.z);
+        let qx_rate = 0.5 * (q.w * w.x + q.j * w.z - q.k * w.y);
+        let qy_rate = 0.5 * (q.w * w.y + q.k * w.x - q.i * w.z);
+        let qz_rate = 0.5 * (q.w * w.z + q.i * w.y - q.j * w.x);
+        let (v, a) = (
+            evaluation.velocity_rate_body_m_s2,
+            evaluation.angular_acceleration_rad_s2,
+        );
+        [
+            position_rate.x,
+            position_rate.y,
+            position_rate.z,
+            qw_rate,
+            qx_rate,
+            qy_rate,
+            qz_rate,
+            v.x,
+            v.y,
+            v.z,
+            a.x,
+            a.y,
+            a.z,
+        ]
+    }
+
+    /// The upward world-frame force of rotors and aerodynamics exceeds the weight.
+    fn can_lift_off(&self, inputs: &PlantInputs) -> bool {
+        let evaluation = self.evaluate(&self.state, inputs);
+        let upward_force = (self.state.attitude * evaluation.wrench.force_n).z;
+        upward_force > self.airframe.mass_kg * self.airframe.gravity_m_s2
+    }
+
+    /// Puts the vehicle at rest on the floor, level, keeping its heading.
+    fn touch_down(&mut self) {
+        let (_, _, yaw) = self.state.euler_angles();
+        self.state.position_m.z = 0.0;
+        self.state.attitude = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw);
+        self.state.velocity_body_m_s = Vector3::zeros();
+        self.state.angular_velocity_body_rad_s = Vector3::zeros();
+        self.on_ground = true;
+    }
+
+    /// One classical RK4 step of `h` seconds, with the floor constraint.
+    pub fn rk4_step(&mut self, inputs: &PlantInputs, h: f64) {
+        if self.on_ground {
+            if !self.can_lift_off(inputs) {
+                self.time_s += h;
+                return;
+            }
+            self.on_ground = false;
+        }
+        let y0 = self.state.to_array();
+        let stage = |k: &[f64; 13], scale: f64| {
+            let mut y = y0;
+            for i in 0..13 {
+                y[i] += scale * k[i];
+            }
+            RigidBodyState::from_array(&y)
+        };
+        let k1 = self.derivative(&self.state, inputs);
+        let k2 = self.derivative(&stage(&k1, h / 2.0), inputs);
+        let k3 = self.derivative(&stage(&k2, h / 2.0), inputs);
+        let k4 = self.derivative(&stage(&k3, h), inputs);
+        let mut y = y0;
+        for i in 0..13 {
+            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        self.state = RigidBodyState::from_array(&y);
+        self.time_s += h;
+        if self.state.position_m.z < 0.0 {
+            self.touch_down();
+        }
+    }
+
+    /// Advances by `duration` with equal RK4 sub-steps no longer than `max_step` that end
+    /// exactly at `time + duration`.
+    pub fn advance(&mut self, inputs: &PlantInputs, duration: f64, max_step: f64) {
+        let substeps = substep_count(duration, max_step);
+        let h = duration / substeps as f64;
+        let start = self.time_s;
+        for k in 0..substeps {
+            self.rk4_step(inputs, h);
+            // Land exactly on the end time, whatever the rounding of the sum of sub-steps.
+            if k + 1 == substeps {
+                self.time_s = start + duration;
+            }
+        }
+    }
+
+    /// Evaluation at the present state, with the floor's contact force when resting on it.
+    pub fn evaluate_now(&self, inputs: &PlantInputs) -> Evaluation {
+        let mut evaluation = self.evaluate(&self.state, inputs);
+        if self.on_ground && !self.can_lift_off(inputs) {
+            // At rest: the floor balances everything; an accelerometer reads -g in the body.
+            evaluation.velocity_rate_body_m_s2 = Vector3::zeros();
+            evaluation.angular_acceleration_rad_s2 = Vector3::zeros();
+            evaluation.specific_force_body_m_s2 =
+                self.state.attitude.inverse() * Vector3::new(0.0, 0.0, self.airframe.gravity_m_s2);
+        }
+        evaluation
+    }
+
+    /// Kinetic energy (J): translational plus rotational.
+    pub fn kinetic_energy_j(&self) -> f64 {
+        let v = self.state.velocity_body_m_s;
+        let w = self.state.angular_velocity_body_rad_s;
+        0.5 * self.airframe.mass_kg * v.norm_squared()
+            + 0.5 * w.dot(&(self.airframe.inertia_kg_m2 * w))
+    }
+
+    /// Angular momentum about the centre of mass, world frame (kg m^2/s).
+    pub fn angular_momentum_world(&self) -> Vector3<f64> {
+        self.state.attitude * (self.airframe.inertia_kg_m2 * self.state.angular_velocity_body_rad_s)
+    }
+}
+
+/// Number of equal sub-steps of at most `max_step` that cover `duration` (at least 1).
+pub fn substep_count(duration: f64, max_step: f64) -> usize {
+    if duration <= 0.0 || max_step <= 0.0 {
+        return 1;
+    }
+    // The small tolerance keeps 0.001 / 0.001 from becoming 2 through rounding.
+    ((duration / max_step) * (1.0 - 1e-12)).ceil().max(1.0) as usize
+}

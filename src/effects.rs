@@ -1,0 +1,158 @@
+//! Named physical effects beyond the thesis's model.
+//!
+//! Each effect has a switch and named coefficients so that the residual analysis can turn it
+//! on and fit it by name. All are off by default (the thesis's model has none of them). The
+//! equations, with `W` the rotor speed (rad/s), `n` the rotor's unit thrust axis and
+//! `v` the velocity of the rotor hub relative to the air (body frame, m/s):
+//!
+//! | name | equation | coefficient |
+//! |---|---|---|
+//! | `rotor_drag` | H-force `F = -k W (v - (v.n) n)` per rotor, linear in airspeed and rotor speed | `coefficient_kg` k (N per (rad/s * m/s)) |
+//! | `induced_inflow` | thrust loss in axial climb `dT = -k W (v.n)` (blade-element theory, first order) | `coefficient_kg` k |
+//! | `advance_ratio` | `T = b W^2 f(J)`, `f(J) = max(0, 1 + c1 J + c2 J^2)`, `J = (v.n)/(n_rev D)`, `n_rev = W/(2 pi)` | `ct_ratio_linear` c1, `ct_ratio_quadratic` c2 |
+//! | `parasitic_drag` | `F_k = -1/2 rho f_k |v_a| v_a,k` per body axis k (equivalent flat-plate areas) | `area_m2` f |
+//! | `ground_effect` | `T = T_oge / (1 - k (R / (4 h))^2)` (Cheeseman-Bennett), `h` rotor height above the floor, limited at `h >= R/2`| `coefficient` k (1 = Cheeseman-Bennett) |
+//! | `imu_bias` | accelerometer and gyro read `true + bias + noise` | `accel_bias_m_s2`, `gyro_bias_rad_s`, `accel_noise_std_m_s2`, `gyro_noise_std_rad_s`, `seed` |
+//!
+//! Motor lag and battery sag are not switches here: they come from the DC motor
+//! ([`crate::motor`]) and battery ([`crate::battery`]) models when those are in the loop.
+
+use crate::error::{require_finite, require_non_negative, ModelError};
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Effects {
+    pub rotor_drag: RotorDrag,
+    pub induced_inflow: InducedInflow,
+    pub advance_ratio: AdvanceRatio,
+    pub parasitic_drag: ParasiticDrag,
+    pub ground_effect: GroundEffect,
+    pub imu_bias: ImuBias,
+}
+
+/// Rotor drag (H-force): in-plane airflow through a spinning rotor creates a force against
+/// it, linear in both the in-plane airspeed and the rotor speed.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RotorDrag {
+    pub enabled: bool,
+    /// k in `F = -k W v_inplane` (kg, i.e. N s^2 / (m rad)).
+    pub coefficient_kg: f64,
+}
+
+/// Thrust loss when air flows through the disc along the axis (climb).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InducedInflow {
+    pub enabled: bool,
+    /// k in `dT = -k W v_axial` (kg).
+    pub coefficient_kg: f64,
+}
+
+/// Thrust coefficient as a function of the advance ratio J (UIUC wind-tunnel data show CT
+/// falling with J; the pushers of the six-motor design see J near 0.7 at 15 m/s).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AdvanceRatio {
+    pub enabled: bool,
+    /// c1 in `CT(J)/CT(0) = 1 + c1 J + c2 J^2`.
+    pub ct_ratio_linear: f64,
+    /// c2 in `CT(J)/CT(0) = 1 + c1 J + c2 J^2`.
+    pub ct_ratio_quadratic: f64,
+}
+
+/// Quadratic drag of the parts of the body the frontal table does not describe.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ParasiticDrag {
+    pub enabled: bool,
+    /// Equivalent flat-plate area (drag coefficient times area) along body x, y, z (m^2).
+    pub area_m2: [f64; 3],
+}
+
+/// Thrust gain near the floor.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GroundEffect {
+    pub enabled: bool,
+    /// k in `T/T_oge = 1/(1 - k (R/4h)^2)`; 1 is the Cheeseman-Bennett value.
+    pub coefficient: f64,
+}
+
+impl Default for GroundEffect {
+    fn default() -> Self {
+        GroundEffect {
+            enabled: false,
+            coefficient: 1.0,
+        }
+    }
+}
+
+/// Inertial sensor errors: constant bias plus white Gaussian noise.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ImuBias {
+    pub enabled: bool,
+    pub accel_bias_m_s2: [f64; 3],
+    pub gyro_bias_rad_s: [f64; 3],
+    pub accel_noise_std_m_s2: f64,
+    pub gyro_noise_std_rad_s: f64,
+    /// Seed of the noise sequence (the same seed gives the same noise, so runs repeat).
+    pub seed: u64,
+}
+
+impl Effects {
+    /// Names of the effects, as the analysis and the FMU parameters use them.
+    pub const NAMES: [&'static str; 6] = [
+        "rotor_drag",
+        "induced_inflow",
+        "advance_ratio",
+        "parasitic_drag",
+        "ground_effect",
+        "imu_bias",
+    ];
+
+    pub fn validate(&self) -> Result<(), ModelError> {
+        require_non_negative(
+            "effects.rotor_drag.coefficient_kg",
+            self.rotor_drag.coefficient_kg,
+        )?;
+        require_non_negative(
+            "effects.induced_inflow.coefficient_kg",
+            self.induced_inflow.coefficient_kg,
+        )?;
+        require_finite(
+            "effects.advance_ratio.ct_ratio_linear",
+            self.advance_ratio.ct_ratio_linear,
+        )?;
+        require_finite(
+            "effects.advance_ratio.ct_ratio_quadratic",
+            self.advance_ratio.ct_ratio_quadratic,
+        )?;
+        for (axis, area) in ["x", "y", "z"].iter().zip(self.parasitic_drag.area_m2) {
+            require_non_negative(&format!("effects.parasitic_drag.area_m2.{axis}"), area)?;
+        }
+        crate::error::require_in_range(
+            "effects.ground_effect.coefficient",
+            self.ground_effect.coefficient,
+            0.0,
+            4.0,
+        )?;
+        for (axis, bias) in ["x", "y", "z"].iter().zip(self.imu_bias.accel_bias_m_s2) {
+            require_finite(&format!("effects.imu_bias.accel_bias_m_s2.{axis}"), bias)?;
+        }
+        for (axis, bias) in ["x", "y", "z"].iter().zip(self.imu_bias.gyro_bias_rad_s) {
+            require_finite(&format!("effects.imu_bias.gyro_bias_rad_s.{axis}"), bias)?;
+        }
+        require_non_negative(
+            "effects.imu_bias.accel_noise_std_m_s2",
+            self.imu_bias.accel_noise_std_m_s2,
+        )?;
+        require_non_negative(
+            "effects.imu_bias.gyro_noise_std_rad_s",
+            self.imu_bias.gyro_noise_std_rad_s,
+        )?;
+        Ok(())
+    }
+}

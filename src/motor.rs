@@ -1,0 +1,301 @@
+//! DC motor with gearbox and propeller, thesis equations (2-47)-(2-66).
+//!
+//! Electrical side: `v = R i + L di/dt + K_E w_M` with `w_M = N w_P` (gear ratio N).
+//! Mechanical side, seen at the propeller shaft:
+//! `(J_P + eta N^2 J_M) w_P' = eta N K_M i - Q(w_P)` with the propeller torque `Q = d w_P^2`.
+//! With `L = 0` the current is algebraic, `i = (v - K_E N w_P)/R`, and the speed equation is
+//! exactly (2-64): `(J_P + eta N^2 J_M) w_P' = -(K_M K_E / R) eta N^2 w_P + (K_M / R) eta N v - d w_P^2`.
+//! With `L > 0` the current is a second state.
+//!
+//! The terminal voltage is the commanded voltage clamped to `[0, supply]` (a motor driver
+//! cannot give more than the battery has, nor reverse a unidirectional ESC).
+
+use crate::error::{require_non_negative, require_positive, ModelError};
+use serde::{Deserialize, Serialize};
+
+/// Parameters of one motor + gearbox + propeller drive.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotorParameters {
+    /// R: armature resistance (Ohm).
+    pub resistance_ohm: f64,
+    /// L: armature inductance (H); 0 makes the current algebraic (the thesis's model).
+    #[serde(default)]
+    pub inductance_h: f64,
+    /// K_E: back-EMF constant (V s/rad).
+    pub back_emf_constant_v_s_rad: f64,
+    /// K_M: torque constant (N m/A); equals K_E in SI for an ideal machine.
+    pub torque_constant_n_m_a: f64,
+    /// J_M: rotor inertia of the motor itself (kg m^2).
+    pub motor_inertia_kg_m2: f64,
+    /// N = w_M / w_P (1 for a direct drive).
+    pub gear_ratio: f64,
+    /// eta: gearbox efficiency (0, 1].
+    pub gearbox_efficiency: f64,
+    /// Largest terminal voltage the driver can apply (V), normally the full battery voltage.
+    pub max_voltage_v: f64,
+}
+
+impl MotorParameters {
+    pub fn validate(&self) -> Result<(), ModelError> {
+        require_positive("motor.resistance_ohm", self.resistance_ohm)?;
+        require_non_negative("motor.inductance_h", self.inductance_h)?;
+        require_positive(
+            "motor.back_emf_constant_v_s_rad",
+            self.back_emf_constant_v_s_rad,
+        )?;
+        require_positive("motor.torque_constant_n_m_a", self.torque_constant_n_m_a)?;
+        require_non_negative("motor.motor_inertia_kg_m2", self.motor_inertia_kg_m2)?;
+        require_positive("motor.gear_ratio", self.gear_ratio)?;
+        crate::error::require_in_range(
+            "motor.gearbox_efficiency",
+            self.gearbox_efficiency,
+            1e-6,
+            1.0,
+        )?;
+        require_positive("motor.max_voltage_v", self.max_voltage_v)?;
+        Ok(())
+    }
+}
+
+/// The propeller the motor drives (from the airframe's rotor data).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PropellerLoad {
+    /// b (N s^2).
+    pub thrust_coefficient_n_s2: f64,
+    /// d (N m s^2).
+    pub drag_torque_coefficient_n_m_s2: f64,
+    /// J_P: propeller (and hub) inertia (kg m^2).
+    pub propeller_inertia_kg_m2: f64,
+    pub diameter_m: f64,
+    /// CT(J)/CT(0) = 1 + c1 J + c2 J^2 when enabled (see [`crate::effects::AdvanceRatio`]).
+    pub advance_ratio: Option<(f64, f64)>,
+}
+
+/// State of one drive: propeller speed and (with inductance) current.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MotorState {
+    pub rotor_speed_rad_s: f64,
+    /// Only a state when `L > 0`; otherwise the last algebraic value.
+    pub current_a: f64,
+}
+
+/// Everything a drive reports at one instant.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MotorOutputs {
+    pub rotor_speed_rad_s: f64,
+    pub current_a: f64,
+    /// Torque the gearbox delivers to the propeller shaft, `eta N K_M i` (N m).
+    pub shaft_torque_n_m: f64,
+    pub thrust_n: f64,
+    /// `v i` at the motor terminals (W).
+    pub electrical_power_w: f64,
+    /// The voltage actually applied after clamping (V).
+    pub terminal_voltage_v: f64,
+}
+
+/// A DC motor driving a propeller through a gearbox.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DcMotor {
+    pub parameters: MotorParameters,
+    pub load: PropellerLoad,
+}
+
+impl DcMotor {
+    pub fn new(parameters: MotorParameters, load: PropellerLoad) -> Result<Self, ModelError> {
+        parameters.validate()?;
+        require_non_negative(
+            "propeller.thrust_coefficient_n_s2",
+            load.thrust_coefficient_n_s2,
+        )?;
+        require_non_negative(
+            "propeller.drag_torque_coefficient_n_m_s2",
+            load.drag_torque_coefficient_n_m_s2,
+        )?;
+        require_non_negative(
+            "propeller.rotor_inertia_kg_m2",
+            load.propeller_inertia_kg_m2,
+        )?;
+        let motor = DcMotor { parameters, load };
+        require_positive(
+            "motor.equivalent_inertia_kg_m2",
+            motor.equivalent_inertia_kg_m2(),
+        )?;
+        Ok(motor)
+    }
+
+    /// `J_P + eta N^2 J_M` (kg m^2): the inertia the speed equation sees.
+    pub fn equivalent_inertia_kg_m2(&self) -> f64 {
+        let p = &self.parameters;
+        self.load.propeller_inertia_kg_m2
+            + p.gearbox_efficiency * p.gear_ratio * p.gear_ratio * p.motor_inertia_kg_m2
+    }
+
+    /// The commanded voltage clamped to what the driver and the battery can give.
+    pub fn terminal_voltage(&self, commanded_v: f64, supply_v: f64) -> f64 {
+        let limit = supply_v.min(self.parameters.max_voltage_v).max(0.0);
+        commanded_v.clamp(0.0, limit)
+    }
+
+    fn algebraic_current(&self, voltage_v: f64, rotor_speed_rad_s: f64) -> f64 {
+        let p = &self.parameters;
+        (voltage_v - p.back_emf_constant_v_s_rad * p.gear_ratio * rotor_speed_rad_s)
+            / p.resistance_ohm
+    }
+
+    /// Thrust at a rotor speed and axial airspeed (m/s along the thrust axis, positive when
+    /// the air comes from ahead of the propeller, i.e. the rotor advances).
+    pub fn thrust(&self, rotor_speed_rad_s: f64, axial_airspeed_m_s: f64) -> f64 {
+        let static_thrust =
+            self.load.thrust_coefficient_n_s2 * rotor_speed_rad_s * rotor_speed_rad_s;
+        match self.load.advance_ratio {
+            Some((linear, quadratic)) => {
+                let ratio = crate::airframe::advance_ratio(
+                    axial_airspeed_m_s,
+                    rotor_speed_rad_s,
+                    self.load.diameter_m,
+                );
+                static_thrust * (1.0 + linear * ratio + quadratic * ratio * ratio).max(0.0)
+            }
+            None => static_thrust,
+        }
+    }
+
+    /// Time derivative of the state for a terminal voltage already clamped.
+    pub fn derivative(&self, state: &MotorState, terminal_voltage_v: f64) -> MotorState {
+        let p = &self.parameters;
+        let speed = state.rotor_speed_rad_s;
+        let current = if p.inductance_h > 0.0 {
+            state.current_a
+        } else {
+            self.algebraic_current(terminal_voltage_v, speed)
+        };
+        let load_torque = self.load.drag_torque_coefficient_n_m_s2 * speed * speed.abs();
+        let drive_torque = p.gearbox_efficiency * p.gear_ratio * p.torque_constant_n_m_a * current;
+        let speed_rate = (drive_torque - load_torque) / self.equivalent_inertia_kg_m2();
+        let current_rate = if p.inductance_h > 0.0 {
+            (terminal_voltage_v
+                - p.resistance_ohm * current
+                - p.back_emf_constant_v_s_rad * p.gear_ratio * speed)
+                / p.inductance_h
+        } else {
+            0.0
+        };
+        MotorState {
+            rotor_speed_rad_s: speed_rate,
+            current_a: current_rate,
+        }
+    }
+
+    /// Advances the state by `dt` with `substeps` classical Runge-Kutta steps at a constant
+    /// terminal voltage (the voltage is held over a communication step).
+    pub fn step(
+        &self,
+        state: &mut MotorState,
+        commanded_v: f64,
+        supply_v: f64,
+        dt: f64,
+        substeps: usize,
+    ) {
+        let voltage = self.terminal_voltage(commanded_v, supply_v);
+        let h = dt / substeps as f64;
+        for _ in 0..substeps {
+            let f = |s: &MotorState| self.derivative(s, voltage);
+            let add = |s: &MotorState, k: &MotorState, scale: f64| MotorState {
+                rotor_speed_rad_s: s.rotor_speed_rad_s + scale * k.rotor_speed_rad_s,
+                current_a: s.current_a + scale * k.current_a,
+            };
+            let k1 = f(state);
+            let k2 = f(&add(state, &k1, h / 2.0));
+            let k3 = f(&add(state, &k2, h / 2.0));
+            let k4 = f(&add(state, &k3, h));
+            state.rotor_speed_rad_s += h / 6.0
+                * (k1.rotor_speed_rad_s
+                    + 2.0 * k2.rotor_speed_rad_s
+                    + 2.0 * k3.rotor_speed_rad_s
+                    + k4.rotor_speed_rad_s);
+            state.current_a +=
+                h / 6.0 * (k1.current_a + 2.0 * k2.current_a + 2.0 * k3.current_a + k4.current_a);
+        }
+        if self.parameters.inductance_h == 0.0 {
+            state.current_a = self.algebraic_current(voltage, state.rotor_speed_rad_s);
+        }
+    }
+
+    /// Outputs at the present state.
+    pub fn outputs(
+        &self,
+        state: &MotorState,
+        commanded_v: f64,
+        supply_v: f64,
+        axial_airspeed_m_s: f64,
+    ) -> MotorOutputs {
+        let p = &self.parameters;
+        let voltage = self.terminal_voltage(commanded_v, supply_v);
+        let current = if p.inductance_h > 0.0 {
+            state.current_a
+        } else {
+            self.algebraic_current(voltage, state.rotor_speed_rad_s)
+        };
+        MotorOutputs {
+            rotor_speed_rad_s: state.rotor_speed_rad_s,
+            current_a: current,
+            shaft_torque_n_m: p.gearbox_efficiency
+                * p.gear_ratio
+                * p.torque_constant_n_m_a
+                * current,
+            thrust_n: self.thrust(state.rotor_speed_rad_s, axial_airspeed_m_s),
+            electrical_power_w: voltage * current,
+            terminal_voltage_v: voltage,
+        }
+    }
+
+    /// Steady rotor speed at a constant terminal voltage: the positive root of (2-64) with
+    /// `w_P' = 0`: `d w^2 + a w - c v = 0`, `a = K_M K_E eta N^2 / R`, `c = K_M eta N / R`.
+    pub fn steady_speed(&self, terminal_voltage_v: f64) -> f64 {
+        let p = &self.parameters;
+        let a = p.torque_constant_n_m_a
+            * p.back_emf_constant_v_s_rad
+            * p.gearbox_efficiency
+            * p.gear_ratio
+            * p.gear_ratio
+            / p.resistance_ohm;
+        let c = p.torque_constant_n_m_a * p.gearbox_efficiency * p.gear_ratio / p.resistance_ohm;
+        let d = self.load.drag_torque_coefficient_n_m_s2;
+        if d == 0.0 {
+            c * terminal_voltage_v / a
+        } else {
+            // Written to avoid cancellation when d is small: w = 2 c v / (a + sqrt(a^2 + 4 d c v)).
+            2.0 * c * terminal_voltage_v / (a + (a * a + 4.0 * d * c * terminal_voltage_v).sqrt())
+        }
+    }
+
+    /// Terminal voltage that holds a rotor speed in steady state (the inverse of
+    /// [`DcMotor::steady_speed`]).
+    pub fn steady_voltage(&self, rotor_speed_rad_s: f64) -> f64 {
+        let p = &self.parameters;
+        let torque =
+            self.load.drag_torque_coefficient_n_m_s2 * rotor_speed_rad_s * rotor_speed_rad_s;
+        let current = torque / (p.gearbox_efficiency * p.gear_ratio * p.torque_constant_n_m_a);
+        p.resistance_ohm * current + p.back_emf_constant_v_s_rad * p.gear_ratio * rotor_speed_rad_s
+    }
+
+    /// Steady current at a rotor speed (A).
+    pub fn steady_current(&self, rotor_speed_rad_s: f64) -> f64 {
+        let p = &self.parameters;
+        self.load.drag_torque_coefficient_n_m_s2 * rotor_speed_rad_s * rotor_speed_rad_s
+            / (p.gearbox_efficiency * p.gear_ratio * p.torque_constant_n_m_a)
+    }
+
+    /// Mechanical time constant of the linearised speed loop with d = 0:
+    /// `tau = R (J_P + eta N^2 J_M) / (K_M K_E eta N^2)` (s).
+    pub fn time_constant_without_load_s(&self) -> f64 {
+        let p = &self.parameters;
+        p.resistance_ohm * self.equivalent_inertia_kg_m2()
+            / (p.torque_constant_n_m_a
+                * p.back_emf_constant_v_s_rad
+                * p.gearbox_efficiency
+                * p.gear_ratio
+                * p.gear_ratio)
+    }
+}
