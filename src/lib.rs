@@ -8,11 +8,14 @@
 pub mod aero;
 pub mod airframe;
 pub mod battery;
+pub mod control;
 pub mod dynamics;
 pub mod effects;
 pub mod error;
 pub mod motor;
 pub mod preset;
+pub mod simulation;
+pub mod trim;
 
 pub use airframe::{Airframe, Rotor, Spin, Wrench};
 pub use dynamics::{Multirotor, PlantInputs, RigidBodyState};

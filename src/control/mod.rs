@@ -1,0 +1,1 @@
+//! Controllers: the thesis's PD/PID laws and a cascaded position controller.

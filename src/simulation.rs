@@ -1,0 +1,1 @@
+//! Closed-loop simulation in process: plant, motors, battery and a controller.
