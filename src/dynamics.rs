@@ -24,6 +24,10 @@
 use crate::airframe::{Airframe, RotorEnvironment, Wrench};
 use nalgebra::{UnitQuaternion, Vector3};
 
+/// Default largest internal integration step (s). At 1 kHz the RK4 truncation error of the
+/// shipped vehicles is far below the effects the model describes (see the order test).
+pub const DEFAULT_MAX_STEP_S: f64 = 1e-3;
+
 /// The rigid-body state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RigidBodyState {
