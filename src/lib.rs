@@ -12,6 +12,7 @@ pub mod control;
 pub mod dynamics;
 pub mod effects;
 pub mod error;
+pub mod imu;
 pub mod motor;
 pub mod preset;
 pub mod simulation;

@@ -1,0 +1,228 @@
+//! Each named effect against its own equation, and the body aerodynamic table.
+
+mod common;
+
+use multirotor::airframe::RotorEnvironment;
+use multirotor::imu;
+use nalgebra::Vector3;
+
+fn environment(airspeed: Vector3<f64>, height_m: f64) -> RotorEnvironment {
+    RotorEnvironment {
+        airspeed_body_m_s: airspeed,
+        angular_velocity_body_rad_s: Vector3::zeros(),
+        height_m,
+        world_up_in_body: Vector3::z(),
+    }
+}
+
+const SPEED: f64 = 1500.0;
+
+fn airframe() -> multirotor::Airframe {
+    common::x_quad().build().unwrap().airframe
+}
+
+#[test]
+fn effects_are_off_by_default_and_change_nothing() {
+    let airframe = airframe();
+    let wrench =
+        airframe.rotor_wrench(&[SPEED; 4], &environment(Vector3::new(5.0, 2.0, 1.0), 0.05));
+    let b = airframe.rotors[0].thrust_coefficient_n_s2;
+    assert_eq!(
+        wrench.force_n,
+        Vector3::new(0.0, 0.0, 4.0 * b * SPEED * SPEED)
+    );
+}
+
+#[test]
+fn rotor_drag_is_linear_in_airspeed_and_rotor_speed() {
+    let mut airframe = airframe();
+    airframe.effects.rotor_drag.enabled = true;
+    airframe.effects.rotor_drag.coefficient_kg = 2e-6;
+    let force = |speed: f64, airspeed: f64| {
+        airframe
+            .rotor_wrench(
+                &[speed; 4],
+                &environment(Vector3::new(airspeed, 0.0, 0.0), 10.0),
+            )
+            .force_n
+            .x
+    };
+    let base = force(SPEED, 3.0);
+    assert!(
+        (base + 4.0 * 2e-6 * SPEED * 3.0).abs() < 1e-15,
+        "H-force {base}"
+    );
+    assert!((force(SPEED, 6.0) - 2.0 * base).abs() < 1e-15);
+    assert!((force(0.5 * SPEED, 3.0) - 0.5 * base).abs() < 1e-15);
+    // Axial flow makes no H-force.
+    let axial = airframe.rotor_wrench(&[SPEED; 4], &environment(Vector3::new(0.0, 0.0, 3.0), 10.0));
+    assert_eq!(axial.force_n.x, 0.0);
+}
+
+#[test]
+fn induced_inflow_and_advance_ratio_reduce_thrust_in_axial_flow() {
+    let mut airframe = airframe();
+    let b = airframe.rotors[0].thrust_coefficient_n_s2;
+    airframe.effects.induced_inflow.enabled = true;
+    airframe.effects.induced_inflow.coefficient_kg = 1e-6;
+    let climb = airframe.rotor_wrench(&[SPEED; 4], &environment(Vector3::new(0.0, 0.0, 2.0), 10.0));
+    let expected = 4.0 * (b * SPEED * SPEED - 1e-6 * SPEED * 2.0);
+    assert!((climb.force_n.z - expected).abs() < 1e-12);
+
+    let mut airframe = self::airframe();
+    airframe.effects.advance_ratio.enabled = true;
+    airframe.effects.advance_ratio.ct_ratio_linear = -0.2;
+    airframe.effects.advance_ratio.ct_ratio_quadratic = -0.9;
+    let axial_speed = 4.0;
+    let diameter = airframe.rotors[0].diameter_m;
+    let j = axial_speed / (SPEED / (2.0 * std::f64::consts::PI) * diameter);
+    let wrench = airframe.rotor_wrench(
+        &[SPEED; 4],
+        &environment(Vector3::new(0.0, 0.0, axial_speed), 10.0),
+    );
+    let expected = 4.0 * b * SPEED * SPEED * (1.0 - 0.2 * j - 0.9 * j * j);
+    assert!(
+        (wrench.force_n.z - expected).abs() < 1e-12,
+        "{} vs {expected}",
+        wrench.force_n.z
+    );
+}
+
+#[test]
+fn ground_effect_follows_cheeseman_bennett() {
+    let mut airframe = airframe();
+    airframe.effects.ground_effect.enabled = true;
+    let b = airframe.rotors[0].thrust_coefficient_n_s2;
+    let radius = 0.5 * airframe.rotors[0].diameter_m;
+    for height in [0.05, 0.1, 0.3] {
+        let wrench = airframe.rotor_wrench(&[SPEED; 4], &environment(Vector3::zeros(), height));
+        let ratio = wrench.force_n.z / (4.0 * b * SPEED * SPEED);
+        let expected = 1.0 / (1.0 - (radius / (4.0 * height)).powi(2));
+        assert!(
+            (ratio - expected).abs() < 1e-12,
+            "h = {height}: {ratio} vs {expected}"
+        );
+    }
+    let far = airframe.rotor_wrench(&[SPEED; 4], &environment(Vector3::zeros(), 100.0));
+    assert!((far.force_n.z / (4.0 * b * SPEED * SPEED) - 1.0).abs() < 1e-6);
+}
+
+#[test]
+fn parasitic_drag_is_quadratic_per_axis() {
+    let mut airframe = airframe();
+    airframe.aerodynamics.enabled = false;
+    airframe.effects.parasitic_drag.enabled = true;
+    airframe.effects.parasitic_drag.area_m2 = [0.01, 0.02, 0.03];
+    let v = Vector3::new(3.0, -4.0, 0.0);
+    let force = airframe.body_wrench(&v).force_n;
+    let q = 0.5 * airframe.air_density_kg_m3 * 5.0;
+    assert!((force - Vector3::new(-q * 0.01 * 3.0, q * 0.02 * 4.0, 0.0)).norm() < 1e-15);
+}
+
+#[test]
+fn body_table_drag_opposes_the_airspeed_and_scales_with_its_square() {
+    let airframe = airframe();
+    let level = airframe.body_wrench(&Vector3::new(10.0, 0.0, 0.0)).force_n;
+    assert!(level.x < 0.0 && level.y == 0.0);
+    let (cd, _) = airframe.aerodynamics.table.coefficients(0.0, 10.0);
+    let expected = 0.5 * 1.225 * 100.0 * airframe.aerodynamics.reference_area_m2 * cd;
+    assert!((level.x + expected).abs() < 1e-12);
+    // Nose-down forward flight: alpha = +15 deg, lift pushes towards body -z.
+    let alpha = 15f64.to_radians();
+    let v = 10.0 * Vector3::new(alpha.cos(), 0.0, alpha.sin());
+    let force = airframe.body_wrench(&v).force_n;
+    assert!(force.dot(&v) < 0.0, "drag component must oppose the motion");
+    let (_, cl) = airframe.aerodynamics.table.coefficients(alpha, 10.0);
+    let across = Vector3::new(-alpha.sin(), 0.0, alpha.cos());
+    let lift = force.dot(&across);
+    assert!(
+        (lift + 0.5 * 1.225 * 100.0 * airframe.aerodynamics.reference_area_m2 * cl).abs() < 1e-12
+    );
+    assert_eq!(
+        airframe.body_wrench(&Vector3::zeros()).force_n,
+        Vector3::zeros()
+    );
+}
+
+#[test]
+fn bad_aerodynamic_tables_are_refused_with_line_numbers() {
+    use multirotor::aero::CoefficientTable;
+    let header = "angle_of_attack_deg,airspeed_m_s,drag_coefficient,lift_coefficient\n";
+    let err = CoefficientTable::from_csv(&format!("{header}0,5,0.5,0\n0,x,0.5,0\n"), "t.csv")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("t.csv:3") && err.contains("`x`"), "{err}");
+    let err = CoefficientTable::from_csv(
+        &format!("{header}0,5,0.5,0\n90,5,1.1,0\n0,10,0.5,0\n"),
+        "t.csv",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("not a full grid"), "{err}");
+    let err = CoefficientTable::from_csv(&format!("{header}120,5,0.5,0\n"), "t.csv")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("outside [0, 90]"), "{err}");
+    let err = CoefficientTable::from_csv("alpha,V,cd,cl\n", "t.csv")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("header"), "{err}");
+    let table = CoefficientTable::from_csv(
+        &format!("{header}0,5,0.5,0\n90,5,1.5,0.2\n0,15,0.7,0\n90,15,1.7,0.4\n"),
+        "t.csv",
+    )
+    .unwrap();
+    let (cd, cl) = table.coefficients(45f64.to_radians(), 10.0);
+    assert!(
+        (cd - 1.1).abs() < 1e-12 && (cl - 0.15).abs() < 1e-12,
+        "bilinear: {cd} {cl}"
+    );
+}
+
+#[test]
+fn imu_noise_has_the_stated_statistics_and_repeats() {
+    let mut settings = multirotor::effects::ImuBias {
+        enabled: true,
+        accel_bias_m_s2: [0.1, -0.2, 0.3],
+        gyro_bias_rad_s: [0.01, 0.0, -0.01],
+        accel_noise_std_m_s2: 0.5,
+        gyro_noise_std_rad_s: 0.0,
+        seed: 7,
+    };
+    let n = 200_000;
+    let samples: Vec<f64> = (0..n)
+        .map(|k| {
+            imu::read(&settings, k, &Vector3::zeros(), &Vector3::zeros())
+                .accel_m_s2
+                .x
+        })
+        .collect();
+    let mean = samples.iter().sum::<f64>() / n as f64;
+    let std = (samples.iter().map(|s| (s - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
+    // Standard errors: 0.5/sqrt(n) = 1.1e-3 for the mean, 0.5/sqrt(2n) = 7.9e-4 for the std.
+    assert!((mean - 0.1).abs() < 5e-3, "mean {mean}");
+    assert!((std - 0.5).abs() < 4e-3, "std {std}");
+    let lag_one = samples
+        .windows(2)
+        .map(|w| (w[0] - mean) * (w[1] - mean))
+        .sum::<f64>()
+        / (n as f64 * std * std);
+    assert!(
+        lag_one.abs() < 0.01,
+        "not white: lag-1 correlation {lag_one}"
+    );
+    let again = imu::read(&settings, 1234, &Vector3::zeros(), &Vector3::zeros());
+    assert_eq!(again.accel_m_s2.x, samples[1234]);
+    assert_eq!(again.gyro_rad_s, Vector3::new(0.01, 0.0, -0.01));
+    settings.enabled = false;
+    assert_eq!(
+        imu::read(
+            &settings,
+            3,
+            &Vector3::new(1.0, 2.0, 3.0),
+            &Vector3::zeros()
+        )
+        .accel_m_s2,
+        Vector3::new(1.0, 2.0, 3.0)
+    );
+}
