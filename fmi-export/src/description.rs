@@ -105,8 +105,14 @@ impl ModelInfo {
 pub const DEFAULT_LOG_CATEGORIES: [(&str, &str); 6] = [
     ("logStatusWarning", "Messages with status fmi2Warning"),
     ("logStatusDiscard", "Messages with status fmi2Discard"),
-    ("logStatusError", "Messages with status fmi2Error (always reported)"),
-    ("logStatusFatal", "Messages with status fmi2Fatal (always reported)"),
+    (
+        "logStatusError",
+        "Messages with status fmi2Error (always reported)",
+    ),
+    (
+        "logStatusFatal",
+        "Messages with status fmi2Fatal (always reported)",
+    ),
     ("logCalls", "Every FMI function call with its arguments"),
     ("logAll", "Enables all categories"),
 ];
@@ -155,8 +161,7 @@ impl ResolvedVariable {
             }
             // Cond. 6: input, or tunable parameter.
             SetPhase::Step => {
-                c == Causality::Input
-                    || (c == Causality::Parameter && v == Variability::Tunable)
+                c == Causality::Input || (c == Causality::Parameter && v == Variability::Tunable)
             }
         }
     }
@@ -240,9 +245,9 @@ fn initial_rule(
         (C::Input, V::Fixed | V::Tunable) => {
             Err("(d) an input with variability fixed/tunable must be a parameter instead")
         }
-        (C::Output, V::Fixed | V::Tunable) => {
-            Err("(e) an output with variability fixed/tunable must be a calculatedParameter instead")
-        }
+        (C::Output, V::Fixed | V::Tunable) => Err(
+            "(e) an output with variability fixed/tunable must be a calculatedParameter instead",
+        ),
         (C::Parameter, _) | (C::Output | C::Local, V::Constant) => Ok((Some(I::Exact), A)),
         (C::CalculatedParameter, _) | (C::Local, V::Fixed | V::Tunable) => {
             Ok((Some(I::Calculated), B))
@@ -253,10 +258,7 @@ fn initial_rule(
 }
 
 /// Validates the declaration and builds the definition (including the GUID).
-pub fn build_definition(
-    info: ModelInfo,
-    vars: Vec<Variable>,
-) -> Result<ModelDefinition, String> {
+pub fn build_definition(info: ModelInfo, vars: Vec<Variable>) -> Result<ModelDefinition, String> {
     let id = &info.model_identifier;
     if !is_c_identifier(id) {
         return Err(format!(
@@ -348,8 +350,7 @@ pub fn build_definition(
         let needs_start = c == Causality::Input
             || var == Variability::Constant
             || matches!(initial, Some(Initial::Exact | Initial::Approx));
-        let forbids_start =
-            c == Causality::Independent || initial == Some(Initial::Calculated);
+        let forbids_start = c == Causality::Independent || initial == Some(Initial::Calculated);
         match (&v.start, needs_start, forbids_start) {
             (None, true, _) => {
                 return Err(err(format!(
@@ -422,7 +423,9 @@ pub fn build_definition(
         }
         // Units.
         if (v.unit.is_some() || v.display_unit.is_some()) && v.var_type != VarType::Real {
-            return Err(err("unit/displayUnit are only allowed on Real variables".into()));
+            return Err(err(
+                "unit/displayUnit are only allowed on Real variables".into()
+            ));
         }
         if let Some(u) = &v.unit {
             let base = parse_unit(u).map_err(&err)?;
@@ -646,7 +649,11 @@ fn write_xml(d: &ModelDefinition) -> std::io::Result<String> {
     root.push_attribute(("generationTool", info.generation_tool.as_str()));
     root.push_attribute((
         "variableNamingConvention",
-        if info.structured_names { "structured" } else { "flat" },
+        if info.structured_names {
+            "structured"
+        } else {
+            "flat"
+        },
     ));
     root.push_attribute(("numberOfEventIndicators", "0"));
     w.write_event(Event::Start(root))?;
@@ -736,7 +743,10 @@ fn write_xml(d: &ModelDefinition) -> std::io::Result<String> {
     w.write_event(Event::Start(BytesStart::new("ModelVariables")))?;
     for r in &d.variables {
         let v = &r.var;
-        w.write_event(Event::Comment(BytesText::new(&format!(" Index {} ", r.index))))?;
+        w.write_event(Event::Comment(BytesText::new(&format!(
+            " Index {} ",
+            r.index
+        ))))?;
         let mut sv = BytesStart::new("ScalarVariable");
         sv.push_attribute(("name", v.name.as_str()));
         sv.push_attribute(("valueReference", r.vr.to_string().as_str()));

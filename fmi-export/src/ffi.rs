@@ -246,11 +246,15 @@ pub unsafe fn setup_experiment(
 }
 
 pub unsafe fn enter_initialization_mode(c: fmi2Component) -> fmi2Status {
-    with_instance(c, "fmi2EnterInitializationMode", |i| i.enter_initialization_mode())
+    with_instance(c, "fmi2EnterInitializationMode", |i| {
+        i.enter_initialization_mode()
+    })
 }
 
 pub unsafe fn exit_initialization_mode(c: fmi2Component) -> fmi2Status {
-    with_instance(c, "fmi2ExitInitializationMode", |i| i.exit_initialization_mode())
+    with_instance(c, "fmi2ExitInitializationMode", |i| {
+        i.exit_initialization_mode()
+    })
 }
 
 pub unsafe fn terminate(c: fmi2Component) -> fmi2Status {
@@ -389,7 +393,9 @@ pub unsafe fn set_string(
         for (i, &p) in vals.iter().enumerate() {
             match opt_str(p) {
                 None => return inst.fail(F, format_args!("value[{i}] is NULL")),
-                Some(Err(())) => return inst.fail(F, format_args!("value[{i}] is not valid UTF-8")),
+                Some(Err(())) => {
+                    return inst.fail(F, format_args!("value[{i}] is not valid UTF-8"))
+                }
                 Some(Ok(s)) => strs.push(s),
             }
         }
@@ -426,7 +432,10 @@ pub unsafe fn get_fmu_state(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2S
                 Err(s) => s,
             }
         } else {
-            inst.fail(F, "*FMUstate is neither NULL nor a state created by this instance")
+            inst.fail(
+                F,
+                "*FMUstate is neither NULL nor a state created by this instance",
+            )
         }
     })
 }
@@ -435,7 +444,10 @@ pub unsafe fn set_fmu_state(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status
     const F: &str = "fmi2SetFMUstate";
     with_instance(c, F, |inst| {
         if !known_state(inst, state) {
-            return inst.fail(F, "FMUstate is NULL or not a state created by this instance (or already freed)");
+            return inst.fail(
+                F,
+                "FMUstate is NULL or not a state created by this instance (or already freed)",
+            );
         }
         let s = &*(state as *const FmuState);
         inst.set_fmu_state(s)
@@ -456,7 +468,10 @@ pub unsafe fn free_fmu_state(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2
             return Status::Ok;
         }
         if !known_state(inst, p) {
-            return inst.fail(F, "*FMUstate is not a state created by this instance (or already freed)");
+            return inst.fail(
+                F,
+                "*FMUstate is not a state created by this instance (or already freed)",
+            );
         }
         inst.live_states.retain(|&x| x != p as usize);
         drop(Box::from_raw(p as *mut FmuState));
@@ -506,7 +521,10 @@ pub unsafe fn serialize_fmu_state(
         if size < b.len() {
             return inst.fail(
                 F,
-                format_args!("buffer of {size} bytes is too small, {} needed (fmi2SerializedFMUstateSize)", b.len()),
+                format_args!(
+                    "buffer of {size} bytes is too small, {} needed (fmi2SerializedFMUstateSize)",
+                    b.len()
+                ),
             );
         }
         let Some(out) = slice_mut(bytes as *mut u8, b.len()) else {
@@ -533,7 +551,10 @@ pub unsafe fn deserialize_fmu_state(
         };
         let cur = *state;
         if !cur.is_null() && !known_state(inst, cur) {
-            return inst.fail(F, "*FMUstate is neither NULL nor a state created by this instance");
+            return inst.fail(
+                F,
+                "*FMUstate is neither NULL nor a state created by this instance",
+            );
         }
         let s = match inst.deserialize_fmu_state(data) {
             Ok(s) => s,
@@ -556,7 +577,9 @@ pub unsafe fn do_step(
     h: fmi2Real,
     no_set_prior: fmi2Boolean,
 ) -> fmi2Status {
-    with_instance(c, "fmi2DoStep", |i| i.do_step(current, h, no_set_prior != FMI2_FALSE))
+    with_instance(c, "fmi2DoStep", |i| {
+        i.do_step(current, h, no_set_prior != FMI2_FALSE)
+    })
 }
 
 pub unsafe fn cancel_step(c: fmi2Component) -> fmi2Status {
@@ -587,14 +610,22 @@ unsafe fn status_common<T>(
     })
 }
 
-pub unsafe fn get_status(c: fmi2Component, kind: fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
+pub unsafe fn get_status(
+    c: fmi2Component,
+    kind: fmi2StatusKind,
+    value: *mut fmi2Status,
+) -> fmi2Status {
     status_common(c, "fmi2GetStatus", kind, value, |a| match a {
         StatusAnswer::Status(s) => Some(s as fmi2Status),
         _ => None,
     })
 }
 
-pub unsafe fn get_real_status(c: fmi2Component, kind: fmi2StatusKind, value: *mut fmi2Real) -> fmi2Status {
+pub unsafe fn get_real_status(
+    c: fmi2Component,
+    kind: fmi2StatusKind,
+    value: *mut fmi2Real,
+) -> fmi2Status {
     status_common(c, "fmi2GetRealStatus", kind, value, |a| match a {
         StatusAnswer::Real(x) => Some(x),
         _ => None,
@@ -664,8 +695,8 @@ macro_rules! __fmi2_functions {
     ($registry:ident) => {
         #[allow(non_snake_case, clippy::missing_safety_doc)]
         mod __fmi2_exports {
-            use $crate::ffi::*;
             use ::std::ffi::c_char;
+            use $crate::ffi::*;
 
             #[no_mangle]
             pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
@@ -718,7 +749,14 @@ macro_rules! __fmi2_functions {
                 stopTimeDefined: fmi2Boolean,
                 stopTime: fmi2Real,
             ) -> fmi2Status {
-                setup_experiment(c, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime)
+                setup_experiment(
+                    c,
+                    toleranceDefined,
+                    tolerance,
+                    startTime,
+                    stopTimeDefined,
+                    stopTime,
+                )
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
@@ -894,7 +932,12 @@ macro_rules! __fmi2_functions {
                 communicationStepSize: fmi2Real,
                 noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
             ) -> fmi2Status {
-                do_step(c, currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint)
+                do_step(
+                    c,
+                    currentCommunicationPoint,
+                    communicationStepSize,
+                    noSetFMUStatePriorToCurrentPoint,
+                )
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {

@@ -76,7 +76,8 @@ const FATAL: u16 = 1 << 8;
 /// Allowed states per function, from the table in 4.2.4.
 pub(crate) mod mask {
     use super::*;
-    pub const SET_DEBUG_LOGGING: u16 = INST | INIT | COMPLETE | FAILED | CANCELED | TERMINATED | ERROR;
+    pub const SET_DEBUG_LOGGING: u16 =
+        INST | INIT | COMPLETE | FAILED | CANCELED | TERMINATED | ERROR;
     pub const SETUP_EXPERIMENT: u16 = INST;
     pub const ENTER_INIT: u16 = INST;
     pub const EXIT_INIT: u16 = INIT;
@@ -250,7 +251,14 @@ impl Instance {
             Some(f) => Sink::Rust(f),
             None => Sink::None,
         };
-        Self::create(def, entry.construct, instance_name, resource_location, sink, logging_on)
+        Self::create(
+            def,
+            entry.construct,
+            instance_name,
+            resource_location,
+            sink,
+            logging_on,
+        )
     }
 
     pub(crate) fn create(
@@ -284,12 +292,18 @@ impl Instance {
             match catch_unwind(AssertUnwindSafe(|| construct(&ctx))) {
                 Ok(Ok(m)) => m,
                 Ok(Err(e)) => {
-                    let msg = format!("fmi2Instantiate: model {} could not be created: {e}", def.info.model_identifier);
+                    let msg = format!(
+                        "fmi2Instantiate: model {} could not be created: {e}",
+                        def.info.model_identifier
+                    );
                     logger.error(&msg);
                     return Err(msg);
                 }
                 Err(p) => {
-                    let msg = format!("fmi2Instantiate: model constructor panicked: {}", panic_text(&*p));
+                    let msg = format!(
+                        "fmi2Instantiate: model constructor panicked: {}",
+                        panic_text(&*p)
+                    );
                     logger.error(&msg);
                     return Err(msg);
                 }
@@ -392,7 +406,10 @@ impl Instance {
     }
 
     pub(crate) fn on_panic(&mut self, func: &str, p: &(dyn Any + Send)) -> Status {
-        self.fatal(func, format_args!("panic inside the FMU: {}", panic_text(p)))
+        self.fatal(
+            func,
+            format_args!("panic inside the FMU: {}", panic_text(p)),
+        )
     }
 
     #[inline]
@@ -474,7 +491,9 @@ impl Instance {
                 let name = self.def.variables[p].var.name.clone();
                 return Err(self.fail(
                     func,
-                    format_args!("local variable \"{name}\" is not available in Initialization Mode"),
+                    format_args!(
+                        "local variable \"{name}\" is not available in Initialization Mode"
+                    ),
                 ));
             }
         }
@@ -501,8 +520,12 @@ impl Instance {
             match self.logger.category_index(c) {
                 Some(i) => idx.push(i),
                 None => {
-                    let known: Vec<&str> =
-                        self.def.log_categories.iter().map(|c| c.name.as_str()).collect();
+                    let known: Vec<&str> = self
+                        .def
+                        .log_categories
+                        .iter()
+                        .map(|c| c.name.as_str())
+                        .collect();
                     return self.fail(
                         F,
                         format_args!("unknown log category \"{c}\" (known: {})", known.join(", ")),
@@ -517,7 +540,9 @@ impl Instance {
                 self.logger.set_category(i, logging_on);
             }
         }
-        self.log_call(format_args!("{F}(loggingOn={logging_on}, categories={categories:?})"));
+        self.log_call(format_args!(
+            "{F}(loggingOn={logging_on}, categories={categories:?})"
+        ));
         Status::Ok
     }
 
@@ -703,7 +728,10 @@ impl Instance {
             return s;
         }
         out.clear();
-        out.extend(vrs.iter().map(|&vr| self.values.strings[vr as usize].clone()));
+        out.extend(
+            vrs.iter()
+                .map(|&vr| self.values.strings[vr as usize].clone()),
+        );
         Status::Ok
     }
 
@@ -767,7 +795,10 @@ impl Instance {
         }
         if self.logger.calls_enabled() {
             let list: Vec<String> = vals[..vrs.len()].iter().map(|v| v.to_string()).collect();
-            self.log_call(format_args!("{func}(vr={vrs:?}, value=[{}])", list.join(", ")));
+            self.log_call(format_args!(
+                "{func}(vr={vrs:?}, value=[{}])",
+                list.join(", ")
+            ));
         }
         if warning {
             Status::Warning
@@ -786,7 +817,10 @@ impl Instance {
             vals,
             |r, x| {
                 if !x.is_finite() {
-                    return Err(format!("variable \"{}\": value {x} is not finite", r.var.name));
+                    return Err(format!(
+                        "variable \"{}\": value {x} is not finite",
+                        r.var.name
+                    ));
                 }
                 range_check(r, x)
             },
@@ -841,7 +875,9 @@ impl Instance {
             return s;
         }
         if self.logger.calls_enabled() {
-            self.log_call(format_args!("{F}(currentCommunicationPoint={tc}, communicationStepSize={h})"));
+            self.log_call(format_args!(
+                "{F}(currentCommunicationPoint={tc}, communicationStepSize={h})"
+            ));
         }
         if !tc.is_finite() || !h.is_finite() {
             return self.fail(F, format_args!("non-finite arguments: currentCommunicationPoint={tc}, communicationStepSize={h}"));
@@ -860,7 +896,10 @@ impl Instance {
         let end = tc + h;
         if let Some(stop) = self.stop_time {
             if end > stop + time_tolerance(stop) {
-                return self.fail(F, format_args!("step would end at {end}, after stopTime {stop}"));
+                return self.fail(
+                    F,
+                    format_args!("step would end at {end}, after stopTime {stop}"),
+                );
             }
         }
         self.time = tc;
@@ -882,14 +921,20 @@ impl Instance {
                 Status::Warning
             }
             StepOutcome::Discard(msg) => {
-                self.logger
-                    .log(Status::Discard, "logStatusDiscard", format_args!("{F}: {msg}"));
+                self.logger.log(
+                    Status::Discard,
+                    "logStatusDiscard",
+                    format_args!("{F}: {msg}"),
+                );
                 self.state = State::StepFailed;
                 Status::Discard
             }
             StepOutcome::Terminate(msg) => {
-                self.logger
-                    .log(Status::Discard, "logStatusDiscard", format_args!("{F}: model requests termination: {msg}"));
+                self.logger.log(
+                    Status::Discard,
+                    "logStatusDiscard",
+                    format_args!("{F}: model requests termination: {msg}"),
+                );
                 self.time = end;
                 self.terminate_requested = true;
                 self.state = State::StepFailed;
@@ -948,13 +993,23 @@ impl Instance {
         if ok {
             Ok(())
         } else {
-            let flag = if serialize { "canSerializeFMUstate" } else { "canGetAndSetFMUstate" };
-            Err(self.fail(func, format_args!("not supported by this model ({flag}=false)")))
+            let flag = if serialize {
+                "canSerializeFMUstate"
+            } else {
+                "canGetAndSetFMUstate"
+            };
+            Err(self.fail(
+                func,
+                format_args!("not supported by this model ({flag}=false)"),
+            ))
         }
     }
 
     /// fmi2GetFMUstate (into `into` if given, reusing its allocation).
-    pub fn get_fmu_state(&mut self, into: Option<&mut FmuState>) -> Result<Option<FmuState>, Status> {
+    pub fn get_fmu_state(
+        &mut self,
+        into: Option<&mut FmuState>,
+    ) -> Result<Option<FmuState>, Status> {
         const F: &str = "fmi2GetFMUstate";
         self.log_call(format_args!("{F}()"));
         self.check_state(F, mask::GET_FMU_STATE)?;
@@ -963,6 +1018,7 @@ impl Instance {
         scratch.clear();
         let r = self.call_model(F, |m, _, _| m.serialize_state(&mut scratch));
         if let Err(s) = r {
+            self.scratch = scratch;
             return Err(s);
         }
         let fill = |s: &mut FmuState, me: &Self| {
@@ -1018,7 +1074,10 @@ impl Instance {
             return st;
         }
         if s.guid != self.def.guid {
-            return self.fail(F, format_args!("FMU state belongs to another model (GUID {})", s.guid));
+            return self.fail(
+                F,
+                format_args!("FMU state belongs to another model (GUID {})", s.guid),
+            );
         }
         match self.call_model(F, |m, _, _| m.deserialize_state(&s.model)) {
             Err(st) => return st,
@@ -1146,7 +1205,10 @@ pub(crate) fn deserialize_state(
     mut values: Values,
 ) -> Result<FmuState, String> {
     if bytes.len() < STATE_MAGIC.len() + 4 + 4 {
-        return Err(format!("serialized state too short ({} bytes)", bytes.len()));
+        return Err(format!(
+            "serialized state too short ({} bytes)",
+            bytes.len()
+        ));
     }
     if &bytes[..8] != STATE_MAGIC {
         return Err("not a serialized FMU state of fmi-export (bad magic)".into());
@@ -1224,5 +1286,37 @@ impl FmuState {
     }
     pub fn state(&self) -> State {
         self.state
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::resource_uri_to_path;
+    use std::path::PathBuf;
+
+    #[test]
+    fn resource_uris() {
+        let p = |s: &str| resource_uri_to_path(s);
+        assert_eq!(
+            p("file:///tmp/a%20b/res%25x").unwrap(),
+            PathBuf::from("/tmp/a b/res%x")
+        );
+        assert_eq!(p("file:/tmp/r").unwrap(), PathBuf::from("/tmp/r"));
+        assert_eq!(
+            p("file://localhost/tmp/r").unwrap(),
+            PathBuf::from("/tmp/r")
+        );
+        assert_eq!(p("file:///t/%C3%A4").unwrap(), PathBuf::from("/t/\u{e4}"));
+        assert!(p("http://x/y").is_err());
+        assert!(p("file://server/share").is_err());
+        assert!(p("file:///bad%2").is_err());
+        assert!(p("file:///bad%zz").is_err());
+        assert!(p("file:///%FF").is_err());
+    }
+
+    #[test]
+    fn time_tolerance_is_relative() {
+        assert_eq!(super::time_tolerance(0.0), 1e-9);
+        assert_eq!(super::time_tolerance(-1e4), 1e-5);
     }
 }

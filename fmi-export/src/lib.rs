@@ -223,8 +223,10 @@ impl Registry {
             .map(|e| (e, (e.definition)().map(Arc::new)))
             .collect();
         let mut error = None;
-        let ok: Vec<&ModelDefinition> =
-            entries.iter().filter_map(|(_, d)| d.as_deref().ok()).collect();
+        let ok: Vec<&ModelDefinition> = entries
+            .iter()
+            .filter_map(|(_, d)| d.as_deref().ok())
+            .collect();
         for (i, a) in ok.iter().enumerate() {
             for b in &ok[..i] {
                 if a.info.model_identifier == b.info.model_identifier || a.guid == b.guid {

@@ -5,7 +5,9 @@ use std::ffi::{c_char, c_int, c_void, CString};
 use std::fmt::Display;
 use std::sync::Arc;
 
-use crate::description::{ModelDefinition, CAT_ALL, CAT_CALLS, CAT_DISCARD, CAT_ERROR, CAT_FATAL, CAT_WARNING};
+use crate::description::{
+    ModelDefinition, CAT_ALL, CAT_CALLS, CAT_DISCARD, CAT_ERROR, CAT_FATAL, CAT_WARNING,
+};
 use crate::ffi::Fmi2CallbackLogger;
 use crate::Status;
 

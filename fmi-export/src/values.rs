@@ -172,7 +172,9 @@ impl Values {
         fn count(r: &mut StateReader, expect: usize, what: &str) -> Result<(), String> {
             let n = r.u32()? as usize;
             if n != expect {
-                return Err(format!("state has {n} {what} values, the model has {expect}"));
+                return Err(format!(
+                    "state has {n} {what} values, the model has {expect}"
+                ));
             }
             Ok(())
         }
@@ -311,7 +313,10 @@ impl<'a> StateReader<'a> {
     pub fn f64s_into(&mut self, out: &mut [f64]) -> Result<(), String> {
         let n = self.u32()? as usize;
         if n != out.len() {
-            return Err(format!("state corrupt: array of {n}, expected {}", out.len()));
+            return Err(format!(
+                "state corrupt: array of {n}, expected {}",
+                out.len()
+            ));
         }
         for x in out.iter_mut() {
             *x = self.f64()?;
@@ -326,7 +331,10 @@ impl<'a> StateReader<'a> {
     /// Fails unless every byte was consumed.
     pub fn finish(&self) -> Result<(), String> {
         if self.remaining() != 0 {
-            return Err(format!("state has {} unexpected trailing bytes", self.remaining()));
+            return Err(format!(
+                "state has {} unexpected trailing bytes",
+                self.remaining()
+            ));
         }
         Ok(())
     }

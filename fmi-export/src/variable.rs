@@ -175,28 +175,56 @@ impl Variable {
 
     /// Real parameter, variability fixed, with its value.
     pub fn parameter(name: impl Into<String>, start: f64) -> Self {
-        Self::new(name, VarType::Real, Causality::Parameter, Variability::Fixed).start(start)
+        Self::new(
+            name,
+            VarType::Real,
+            Causality::Parameter,
+            Variability::Fixed,
+        )
+        .start(start)
     }
 
     /// Real parameter that may be changed at communication points.
     pub fn tunable_parameter(name: impl Into<String>, start: f64) -> Self {
-        Self::new(name, VarType::Real, Causality::Parameter, Variability::Tunable).start(start)
+        Self::new(
+            name,
+            VarType::Real,
+            Causality::Parameter,
+            Variability::Tunable,
+        )
+        .start(start)
     }
 
     /// Continuous Real input with its default value (used when the host never sets it).
     pub fn input(name: impl Into<String>, start: f64) -> Self {
-        Self::new(name, VarType::Real, Causality::Input, Variability::Continuous).start(start)
+        Self::new(
+            name,
+            VarType::Real,
+            Causality::Input,
+            Variability::Continuous,
+        )
+        .start(start)
     }
 
     /// Continuous Real output, initial="calculated" (computed in exit_initialization).
     /// Remember `.depends_on(..)`.
     pub fn output(name: impl Into<String>) -> Self {
-        Self::new(name, VarType::Real, Causality::Output, Variability::Continuous)
+        Self::new(
+            name,
+            VarType::Real,
+            Causality::Output,
+            Variability::Continuous,
+        )
     }
 
     /// Continuous Real local variable (not connectable), initial="calculated".
     pub fn local(name: impl Into<String>) -> Self {
-        Self::new(name, VarType::Real, Causality::Local, Variability::Continuous)
+        Self::new(
+            name,
+            VarType::Real,
+            Causality::Local,
+            Variability::Continuous,
+        )
     }
 
     /// Real calculated parameter (computed during initialization).

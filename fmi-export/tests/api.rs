@@ -107,36 +107,193 @@ fn initialization_values() {
 /// leave the instance in the Error state and log a message containing `expect`.
 #[test]
 fn illegal_calls_are_refused_with_messages() {
-    type Case = (&'static str, bool, fn(&mut Instance) -> Status, &'static str);
+    type Case = (
+        &'static str,
+        bool,
+        fn(&mut Instance) -> Status,
+        &'static str,
+    );
     let cases: Vec<Case> = vec![
-        ("doStep before init", false, |i| i.do_step(0.0, 0.1, false), "not allowed in state Instantiated"),
-        ("get in Instantiated", false, |i| i.get_real(&[0], &mut [0.0]), "not allowed in state Instantiated"),
-        ("exit init without enter", false, |i| i.exit_initialization_mode(), "fmi2ExitInitializationMode"),
-        ("terminate before init", false, |i| i.terminate(), "fmi2Terminate"),
-        ("set output", true, |i| { let v = vr(i, "x"); i.set_real(&[v], &[1.0]) }, "variable \"x\""),
-        ("set fixed param after init", true, |i| { let v = vr(i, "m"); i.set_real(&[v], &[2.0]) }, "variable \"m\" (causality=parameter, variability=fixed"),
-        ("set constant", false, |i| { let v = vr(i, "g0"); i.set_real(&[v], &[1.0]) }, "variable \"g0\""),
-        ("set independent", false, |i| { let v = vr(i, "time"); i.set_real(&[v], &[1.0]) }, "variable \"time\""),
-        ("set calculated parameter", true, |i| { let v = vr(i, "omega0"); i.set_real(&[v], &[1.0]) }, "variable \"omega0\""),
-        ("unknown vr", true, |i| i.set_real(&[999], &[1.0]), "unknown Real value reference 999 (valid Real value references: 0..=13)"),
-        ("unknown int vr", true, |i| i.get_integer(&[1], &mut [0]), "unknown Integer value reference 1 (valid Integer value references: 0..=0)"),
-        ("no boolean vars", true, |i| i.get_boolean(&[0], &mut [false]), "the model has no Boolean variables"),
-        ("NaN input", true, |i| { let v = vr(i, "F"); i.set_real(&[v], &[f64::NAN]) }, "variable \"F\": value NaN is not finite"),
-        ("inf input", true, |i| { let v = vr(i, "F"); i.set_real(&[v], &[f64::INFINITY]) }, "variable \"F\": value inf is not finite"),
-        ("parameter below min", false, |i| { let v = vr(i, "m"); i.set_real(&[v], &[-1.0]) }, "variable \"m\": value -1 is outside"),
-        ("h = 0", true, |i| i.do_step(0.0, 0.0, false), "communicationStepSize 0 must be > 0"),
-        ("h < 0", true, |i| i.do_step(0.0, -0.1, false), "must be > 0"),
-        ("h NaN", true, |i| i.do_step(0.0, f64::NAN, false), "non-finite"),
-        ("wrong communication point", true, |i| i.do_step(0.5, 0.1, false), "currentCommunicationPoint 0.5 does not match the FMU time 0"),
-        ("past stop time", true, |i| i.do_step(0.0, 10.5, false), "after stopTime 10"),
-        ("setup twice", true, |i| i.setup_experiment(None, 0.0, None), "fmi2SetupExperiment"),
+        (
+            "doStep before init",
+            false,
+            |i| i.do_step(0.0, 0.1, false),
+            "not allowed in state Instantiated",
+        ),
+        (
+            "get in Instantiated",
+            false,
+            |i| i.get_real(&[0], &mut [0.0]),
+            "not allowed in state Instantiated",
+        ),
+        (
+            "exit init without enter",
+            false,
+            |i| i.exit_initialization_mode(),
+            "fmi2ExitInitializationMode",
+        ),
+        (
+            "terminate before init",
+            false,
+            |i| i.terminate(),
+            "fmi2Terminate",
+        ),
+        (
+            "set output",
+            true,
+            |i| {
+                let v = vr(i, "x");
+                i.set_real(&[v], &[1.0])
+            },
+            "variable \"x\"",
+        ),
+        (
+            "set fixed param after init",
+            true,
+            |i| {
+                let v = vr(i, "m");
+                i.set_real(&[v], &[2.0])
+            },
+            "variable \"m\" (causality=parameter, variability=fixed",
+        ),
+        (
+            "set constant",
+            false,
+            |i| {
+                let v = vr(i, "g0");
+                i.set_real(&[v], &[1.0])
+            },
+            "variable \"g0\"",
+        ),
+        (
+            "set independent",
+            false,
+            |i| {
+                let v = vr(i, "time");
+                i.set_real(&[v], &[1.0])
+            },
+            "variable \"time\"",
+        ),
+        (
+            "set calculated parameter",
+            true,
+            |i| {
+                let v = vr(i, "omega0");
+                i.set_real(&[v], &[1.0])
+            },
+            "variable \"omega0\"",
+        ),
+        (
+            "unknown vr",
+            true,
+            |i| i.set_real(&[999], &[1.0]),
+            "unknown Real value reference 999 (valid Real value references: 0..=13)",
+        ),
+        (
+            "unknown int vr",
+            true,
+            |i| i.get_integer(&[1], &mut [0]),
+            "unknown Integer value reference 1 (valid Integer value references: 0..=0)",
+        ),
+        (
+            "no boolean vars",
+            true,
+            |i| i.get_boolean(&[0], &mut [false]),
+            "the model has no Boolean variables",
+        ),
+        (
+            "NaN input",
+            true,
+            |i| {
+                let v = vr(i, "F");
+                i.set_real(&[v], &[f64::NAN])
+            },
+            "variable \"F\": value NaN is not finite",
+        ),
+        (
+            "inf input",
+            true,
+            |i| {
+                let v = vr(i, "F");
+                i.set_real(&[v], &[f64::INFINITY])
+            },
+            "variable \"F\": value inf is not finite",
+        ),
+        (
+            "parameter below min",
+            false,
+            |i| {
+                let v = vr(i, "m");
+                i.set_real(&[v], &[-1.0])
+            },
+            "variable \"m\": value -1 is outside",
+        ),
+        (
+            "h = 0",
+            true,
+            |i| i.do_step(0.0, 0.0, false),
+            "communicationStepSize 0 must be > 0",
+        ),
+        (
+            "h < 0",
+            true,
+            |i| i.do_step(0.0, -0.1, false),
+            "must be > 0",
+        ),
+        (
+            "h NaN",
+            true,
+            |i| i.do_step(0.0, f64::NAN, false),
+            "non-finite",
+        ),
+        (
+            "wrong communication point",
+            true,
+            |i| i.do_step(0.5, 0.1, false),
+            "currentCommunicationPoint 0.5 does not match the FMU time 0",
+        ),
+        (
+            "past stop time",
+            true,
+            |i| i.do_step(0.0, 10.5, false),
+            "after stopTime 10",
+        ),
+        (
+            "setup twice",
+            true,
+            |i| i.setup_experiment(None, 0.0, None),
+            "fmi2SetupExperiment",
+        ),
         ("cancel step", true, |i| i.cancel_step(), "synchronous"),
-        ("unknown log category", false, |i| i.set_debug_logging(true, &["logNope"]), "unknown log category \"logNope\""),
-        ("local in init mode", false, |i| { i.enter_initialization_mode(); let v = vr(i, "energy"); i.get_real(&[v], &mut [0.0]) }, "\"energy\" is not available in Initialization Mode"),
-        ("short value array", true, |i| i.get_real(&[0, 1], &mut [0.0]), "shorter"),
+        (
+            "unknown log category",
+            false,
+            |i| i.set_debug_logging(true, &["logNope"]),
+            "unknown log category \"logNope\"",
+        ),
+        (
+            "local in init mode",
+            false,
+            |i| {
+                i.enter_initialization_mode();
+                let v = vr(i, "energy");
+                i.get_real(&[v], &mut [0.0])
+            },
+            "\"energy\" is not available in Initialization Mode",
+        ),
+        (
+            "short value array",
+            true,
+            |i| i.get_real(&[0, 1], &mut [0.0]),
+            "shorter",
+        ),
     ];
     for (what, init, f, expect) in cases {
-        let (mut i, log) = if init { initialized(Some(10.0)) } else { new_instance(false) };
+        let (mut i, log) = if init {
+            initialized(Some(10.0))
+        } else {
+            new_instance(false)
+        };
         if !init {
             i.setup_experiment(None, 0.0, Some(10.0));
         }
@@ -144,19 +301,33 @@ fn illegal_calls_are_refused_with_messages() {
         assert_eq!(s, Status::Error, "{what}: status");
         assert_eq!(i.state(), State::Error, "{what}: state");
         let msg = last_error(&log);
-        assert!(msg.contains(expect), "{what}: message {msg:?} should contain {expect:?}");
+        assert!(
+            msg.contains(expect),
+            "{what}: message {msg:?} should contain {expect:?}"
+        );
         // In the error state only reset/free (and debug gets, FMU-state functions) are allowed.
         assert_eq!(i.do_step(i.time(), 0.1, false), Status::Error, "{what}");
         assert_eq!(i.enter_initialization_mode(), Status::Error, "{what}");
         assert_eq!(i.set_real(&[vr(&i, "F")], &[1.0]), Status::Error, "{what}");
-        assert!(last_error(&log).contains("not allowed in state Error"), "{what}");
-        assert_eq!(i.get_real(&[0], &mut [0.0]), Status::Ok, "{what}: debug get in Error");
+        assert!(
+            last_error(&log).contains("not allowed in state Error"),
+            "{what}"
+        );
+        assert_eq!(
+            i.get_real(&[0], &mut [0.0]),
+            Status::Ok,
+            "{what}: debug get in Error"
+        );
         assert_eq!(i.reset(), Status::Ok, "{what}: reset");
         assert_eq!(i.state(), State::Instantiated);
         // And a normal run works again.
         assert_eq!(i.enter_initialization_mode(), Status::Ok);
         assert_eq!(i.exit_initialization_mode(), Status::Ok);
-        assert_eq!(i.do_step(0.0, 0.1, false), Status::Ok, "{what}: after reset");
+        assert_eq!(
+            i.do_step(0.0, 0.1, false),
+            Status::Ok,
+            "{what}: after reset"
+        );
     }
 }
 
@@ -167,7 +338,11 @@ fn allowed_sets_and_warnings() {
     assert_eq!(i.set_real(&[vr(&i, "gain")], &[2.0]), Status::Ok);
     // Input outside [min, max]: accepted with a warning.
     assert_eq!(i.set_real(&[vr(&i, "F")], &[2e6]), Status::Warning);
-    assert!(log.lock().unwrap().iter().any(|(s, _, m)| *s == Status::Warning && m.contains("\"F\"")));
+    assert!(log
+        .lock()
+        .unwrap()
+        .iter()
+        .any(|(s, _, m)| *s == Status::Warning && m.contains("\"F\"")));
     assert_eq!(i.state(), State::StepComplete);
     // Force * gain = 4e6 > 1e5: the model discards the step.
     assert_eq!(i.do_step(0.0, 0.1, false), Status::Discard);
@@ -199,7 +374,10 @@ fn run_pattern(i: &mut Instance, from: f64, n: usize) -> Vec<u64> {
     let mut t = from;
     let mut out = Vec::new();
     for k in 0..n {
-        assert_eq!(i.set_real(&[f], &[(k as f64 * 0.7).sin() * 3.0]), Status::Ok);
+        assert_eq!(
+            i.set_real(&[f], &[(k as f64 * 0.7).sin() * 3.0]),
+            Status::Ok
+        );
         assert_eq!(i.do_step(t, 0.013, false), Status::Ok);
         t += 0.013;
         out.extend(i.values().reals().iter().map(|x| x.to_bits()));
@@ -248,25 +426,39 @@ fn serialization_round_trip_and_corruption() {
     // Every truncation is refused (and nothing over-reads or panics).
     for n in 0..bytes.len() {
         let (mut j, _) = initialized(None);
-        assert!(j.deserialize_fmu_state(&bytes[..n]).is_err(), "prefix {n} accepted");
+        assert!(
+            j.deserialize_fmu_state(&bytes[..n]).is_err(),
+            "prefix {n} accepted"
+        );
     }
     // Every single flipped bit is refused (checksum / structure).
     for pos in (0..bytes.len()).step_by(3) {
         let mut bad = bytes.clone();
         bad[pos] ^= 0x10;
         let (mut j, _) = initialized(None);
-        assert!(j.deserialize_fmu_state(&bad).is_err(), "flip at {pos} accepted");
+        assert!(
+            j.deserialize_fmu_state(&bad).is_err(),
+            "flip at {pos} accepted"
+        );
     }
     // Garbage.
-    let garbage: Vec<u8> = (0..500u32).map(|x| (x.wrapping_mul(2654435761) >> 13) as u8).collect();
-    assert_eq!(i.deserialize_fmu_state(&garbage).unwrap_err(), Status::Error);
+    let garbage: Vec<u8> = (0..500u32)
+        .map(|x| (x.wrapping_mul(2654435761) >> 13) as u8)
+        .collect();
+    assert_eq!(
+        i.deserialize_fmu_state(&garbage).unwrap_err(),
+        Status::Error
+    );
     assert!(last_error(&log).contains("bad magic"));
     // Trailing bytes.
     let (mut j, jlog) = initialized(None);
     let mut longer = bytes.clone();
     longer.push(0);
     assert!(j.deserialize_fmu_state(&longer).is_err());
-    assert!(last_error(&jlog).contains("checksum") || last_error(&jlog).contains("truncated or has extra bytes"));
+    assert!(
+        last_error(&jlog).contains("checksum")
+            || last_error(&jlog).contains("truncated or has extra bytes")
+    );
     // Wrong version (with a valid checksum).
     let mut v2 = bytes[..bytes.len() - 4].to_vec();
     v2[8] = 2;
@@ -274,7 +466,11 @@ fn serialization_round_trip_and_corruption() {
     v2.extend_from_slice(&crc.to_le_bytes());
     let (mut j, jlog) = initialized(None);
     assert!(j.deserialize_fmu_state(&v2).is_err());
-    assert!(last_error(&jlog).contains("format version 2"), "{}", last_error(&jlog));
+    assert!(
+        last_error(&jlog).contains("format version 2"),
+        "{}",
+        last_error(&jlog)
+    );
 }
 
 #[test]
@@ -292,7 +488,11 @@ fn state_of_another_model_is_refused() {
     bytes.truncate(body_len);
     bytes.extend_from_slice(&crc.to_le_bytes());
     assert!(i.deserialize_fmu_state(&bytes).is_err());
-    assert!(last_error(&log).contains("is of model \"Oscillatos\""), "{}", last_error(&log));
+    assert!(
+        last_error(&log).contains("is of model \"Oscillatos\""),
+        "{}",
+        last_error(&log)
+    );
 }
 
 #[test]
@@ -352,7 +552,10 @@ fn instances_are_independent_and_thread_safe() {
     }
     assert_eq!(inter, sequential);
     // On threads.
-    let handles: Vec<_> = ks.iter().map(|&k| std::thread::spawn(move || full_run(k, 300))).collect();
+    let handles: Vec<_> = ks
+        .iter()
+        .map(|&k| std::thread::spawn(move || full_run(k, 300)))
+        .collect();
     let threaded: Vec<Vec<u64>> = handles.into_iter().map(|h| h.join().unwrap()).collect();
     assert_eq!(threaded, sequential);
     assert_ne!(sequential[0], sequential[1]);
@@ -367,11 +570,21 @@ fn logging_honours_categories() {
     assert!(!log.lock().unwrap().iter().any(|(_, c, _)| c == "logModel"));
     assert_eq!(i.set_debug_logging(true, &["logModel"]), Status::Ok);
     i.do_step(0.0, 0.1, false);
-    assert!(log.lock().unwrap().iter().any(|(_, c, m)| c == "logModel" && m.contains("step 1")));
+    assert!(log
+        .lock()
+        .unwrap()
+        .iter()
+        .any(|(_, c, m)| c == "logModel" && m.contains("step 1")));
     assert!(!log.lock().unwrap().iter().any(|(_, c, _)| c == "logCalls"));
     assert_eq!(i.set_debug_logging(true, &["logCalls"]), Status::Ok);
     i.do_step(0.1, 0.1, false);
-    assert!(log.lock().unwrap().iter().any(|(_, c, m)| c == "logCalls" && m.contains("fmi2DoStep(currentCommunicationPoint=0.1")));
+    assert!(
+        log.lock()
+            .unwrap()
+            .iter()
+            .any(|(_, c, m)| c == "logCalls"
+                && m.contains("fmi2DoStep(currentCommunicationPoint=0.1"))
+    );
     assert_eq!(i.set_debug_logging(false, &[]), Status::Ok);
     let n = log.lock().unwrap().len();
     i.do_step(0.2, 0.1, false);

@@ -9,9 +9,7 @@ use std::sync::Mutex;
 
 use common::{Gain, Oscillator};
 use fmi_export::ffi::*;
-use fmi_export::{
-    FmuModel, InstantiateContext, Logger, ModelInfo, StepOutcome, Values, Variable,
-};
+use fmi_export::{FmuModel, InstantiateContext, Logger, ModelInfo, StepOutcome, Values, Variable};
 
 /// A model that panics inside do_step, to check that panics become fmi2Fatal.
 pub struct Panicker;
@@ -59,7 +57,10 @@ unsafe extern "C" fn logger6(
 ) {
     let cap = &*(env as *const Mutex<Captured>);
     let s = |p: *const c_char| CStr::from_ptr(p).to_string_lossy().into_owned();
-    cap.lock().unwrap().msgs.push((status, s(category), s(fmt), s(arg)));
+    cap.lock()
+        .unwrap()
+        .msgs
+        .push((status, s(category), s(fmt), s(arg)));
 }
 
 struct Host {
@@ -72,8 +73,22 @@ impl Host {
         let cap: Box<Mutex<Captured>> = Box::default();
         let logger: Fmi2CallbackLogger = Some(unsafe {
             std::mem::transmute::<
-                unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char, *const c_char),
-                unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char, ...),
+                unsafe extern "C" fn(
+                    *mut c_void,
+                    *const c_char,
+                    c_int,
+                    *const c_char,
+                    *const c_char,
+                    *const c_char,
+                ),
+                unsafe extern "C" fn(
+                    *mut c_void,
+                    *const c_char,
+                    c_int,
+                    *const c_char,
+                    *const c_char,
+                    ...
+                ),
             >(logger6)
         });
         let functions = Box::new(Fmi2CallbackFunctions {
@@ -86,7 +101,8 @@ impl Host {
         Host { cap, functions }
     }
     fn instantiate(&self, id: &str, logging_on: bool) -> fmi2Component {
-        let guid = CString::new(registered_models().by_identifier(id).unwrap().guid.clone()).unwrap();
+        let guid =
+            CString::new(registered_models().by_identifier(id).unwrap().guid.clone()).unwrap();
         unsafe {
             fmi2Instantiate(
                 c"inst1".as_ptr(),
@@ -101,7 +117,12 @@ impl Host {
     }
     fn last_error(&self) -> String {
         let c = self.cap.lock().unwrap();
-        c.msgs.iter().rev().find(|m| m.0 == ERROR).map(|m| m.3.clone()).unwrap_or_default()
+        c.msgs
+            .iter()
+            .rev()
+            .find(|m| m.0 == ERROR)
+            .map(|m| m.3.clone())
+            .unwrap_or_default()
     }
     fn all(&self) -> Vec<(c_int, String, String, String)> {
         self.cap.lock().unwrap().msgs.clone()
@@ -109,11 +130,19 @@ impl Host {
 }
 
 fn vr(id: &str, name: &str) -> u32 {
-    registered_models().by_identifier(id).unwrap().variable(name).unwrap().vr
+    registered_models()
+        .by_identifier(id)
+        .unwrap()
+        .variable(name)
+        .unwrap()
+        .vr
 }
 
 unsafe fn init(c: fmi2Component) {
-    assert_eq!(fmi2SetupExperiment(c, FMI2_FALSE, 0.0, 0.0, FMI2_TRUE, 10.0), OK);
+    assert_eq!(
+        fmi2SetupExperiment(c, FMI2_FALSE, 0.0, 0.0, FMI2_TRUE, 10.0),
+        OK
+    );
     assert_eq!(fmi2EnterInitializationMode(c), OK);
     assert_eq!(fmi2ExitInitializationMode(c), OK);
 }
@@ -122,9 +151,16 @@ unsafe fn init(c: fmi2Component) {
 fn version_and_platform() {
     unsafe {
         assert_eq!(CStr::from_ptr(fmi2GetVersion()).to_str().unwrap(), "2.0");
-        assert_eq!(CStr::from_ptr(fmi2GetTypesPlatform()).to_str().unwrap(), "default");
+        assert_eq!(
+            CStr::from_ptr(fmi2GetTypesPlatform()).to_str().unwrap(),
+            "default"
+        );
     }
-    assert!(registered_models().errors().is_empty(), "{:?}", registered_models().errors());
+    assert!(
+        registered_models().errors().is_empty(),
+        "{:?}",
+        registered_models().errors()
+    );
     assert_eq!(registered_models().models().count(), 3);
 }
 
@@ -132,22 +168,59 @@ fn version_and_platform() {
 fn instantiate_checks_arguments_and_guid() {
     let host = Host::new();
     unsafe {
-        let bad = fmi2Instantiate(c"x".as_ptr(), FMI2_CO_SIMULATION, c"{00000000-0000-0000-0000-000000000000}".as_ptr(), null(), &*host.functions, 0, 0);
+        let bad = fmi2Instantiate(
+            c"x".as_ptr(),
+            FMI2_CO_SIMULATION,
+            c"{00000000-0000-0000-0000-000000000000}".as_ptr(),
+            null(),
+            &*host.functions,
+            0,
+            0,
+        );
         assert!(bad.is_null());
         let e = host.last_error();
         assert!(e.contains("does not match any model"), "{e}");
-        assert!(e.contains("Oscillator {") && e.contains("Gain {") && e.contains("Panicker {"), "{e}");
+        assert!(
+            e.contains("Oscillator {") && e.contains("Gain {") && e.contains("Panicker {"),
+            "{e}"
+        );
         // NULL arguments.
-        let guid = CString::new(registered_models().by_identifier("Gain").unwrap().guid.clone()).unwrap();
-        assert!(fmi2Instantiate(null(), 1, guid.as_ptr(), null(), &*host.functions, 0, 0).is_null());
+        let guid = CString::new(
+            registered_models()
+                .by_identifier("Gain")
+                .unwrap()
+                .guid
+                .clone(),
+        )
+        .unwrap();
+        assert!(
+            fmi2Instantiate(null(), 1, guid.as_ptr(), null(), &*host.functions, 0, 0).is_null()
+        );
         assert!(host.last_error().contains("instanceName is NULL"));
-        assert!(fmi2Instantiate(c"x".as_ptr(), 1, null(), null(), &*host.functions, 0, 0).is_null());
+        assert!(
+            fmi2Instantiate(c"x".as_ptr(), 1, null(), null(), &*host.functions, 0, 0).is_null()
+        );
         assert!(host.last_error().contains("fmuGUID is NULL"));
         assert!(fmi2Instantiate(c"x".as_ptr(), 1, guid.as_ptr(), null(), null(), 0, 0).is_null());
-        assert!(fmi2Instantiate(c"x".as_ptr(), FMI2_MODEL_EXCHANGE, guid.as_ptr(), null(), &*host.functions, 0, 0).is_null());
+        assert!(fmi2Instantiate(
+            c"x".as_ptr(),
+            FMI2_MODEL_EXCHANGE,
+            guid.as_ptr(),
+            null(),
+            &*host.functions,
+            0,
+            0
+        )
+        .is_null());
         assert!(host.last_error().contains("only Co-Simulation"));
         // A NULL logger is accepted; errors are then silent but still returned.
-        let quiet = Fmi2CallbackFunctions { logger: None, allocate_memory: None, free_memory: None, step_finished: None, component_environment: null_mut() };
+        let quiet = Fmi2CallbackFunctions {
+            logger: None,
+            allocate_memory: None,
+            free_memory: None,
+            step_finished: None,
+            component_environment: null_mut(),
+        };
         let c = fmi2Instantiate(c"q".as_ptr(), 1, guid.as_ptr(), null(), &quiet, 0, 1);
         assert!(!c.is_null());
         assert_eq!(fmi2DoStep(c, 0.0, 0.1, 0), ERROR);
@@ -196,9 +269,18 @@ fn null_component_and_arrays_never_crash() {
         assert_eq!(fmi2SerializedFMUstateSize(n, st, &mut sz), ERROR);
         assert_eq!(fmi2SerializeFMUstate(n, st, null_mut(), 0), ERROR);
         assert_eq!(fmi2DeSerializeFMUstate(n, null(), 0, &mut st), ERROR);
-        assert_eq!(fmi2GetDirectionalDerivative(n, null(), 0, null(), 0, null(), null_mut()), ERROR);
-        assert_eq!(fmi2SetRealInputDerivatives(n, null(), 0, null(), null()), ERROR);
-        assert_eq!(fmi2GetRealOutputDerivatives(n, null(), 0, null(), null_mut()), ERROR);
+        assert_eq!(
+            fmi2GetDirectionalDerivative(n, null(), 0, null(), 0, null(), null_mut()),
+            ERROR
+        );
+        assert_eq!(
+            fmi2SetRealInputDerivatives(n, null(), 0, null(), null()),
+            ERROR
+        );
+        assert_eq!(
+            fmi2GetRealOutputDerivatives(n, null(), 0, null(), null_mut()),
+            ERROR
+        );
         assert_eq!(fmi2DoStep(n, 0.0, 0.1, 0), ERROR);
         assert_eq!(fmi2CancelStep(n), ERROR);
         assert_eq!(fmi2GetStatus(n, 0, &mut i), ERROR);
@@ -209,7 +291,10 @@ fn null_component_and_arrays_never_crash() {
         assert_eq!(fmi2EnterEventMode(n), ERROR);
         assert_eq!(fmi2NewDiscreteStates(n, null_mut()), ERROR);
         assert_eq!(fmi2EnterContinuousTimeMode(n), ERROR);
-        assert_eq!(fmi2CompletedIntegratorStep(n, 0, null_mut(), null_mut()), ERROR);
+        assert_eq!(
+            fmi2CompletedIntegratorStep(n, 0, null_mut(), null_mut()),
+            ERROR
+        );
         assert_eq!(fmi2SetTime(n, 0.0), ERROR);
         assert_eq!(fmi2SetContinuousStates(n, null(), 0), ERROR);
         assert_eq!(fmi2GetDerivatives(n, null_mut(), 0), ERROR);
@@ -224,7 +309,11 @@ fn null_component_and_arrays_never_crash() {
         assert_eq!(fmi2GetReal(c, null(), 0, null_mut()), OK);
         assert_eq!(fmi2SetReal(c, null(), 0, null()), OK);
         assert_eq!(fmi2GetReal(c, null(), 2, &mut r), ERROR);
-        assert!(host.last_error().contains("vr is NULL with nvr=2"), "{}", host.last_error());
+        assert!(
+            host.last_error().contains("vr is NULL with nvr=2"),
+            "{}",
+            host.last_error()
+        );
         assert_eq!(fmi2Reset(c), OK);
         init(c);
         assert_eq!(fmi2GetReal(c, &0, 1, null_mut()), ERROR);
@@ -235,11 +324,15 @@ fn null_component_and_arrays_never_crash() {
         assert_eq!(fmi2SetString(c, &0, 1, sv.as_ptr()), ERROR);
         assert_eq!(fmi2Reset(c), OK);
         assert_eq!(fmi2SetDebugLogging(c, 1, 2, null()), ERROR);
-        assert!(host.last_error().contains("categories is NULL with nCategories=2"));
+        assert!(host
+            .last_error()
+            .contains("categories is NULL with nCategories=2"));
         assert_eq!(fmi2Reset(c), OK);
         // Model Exchange functions exist and refuse.
         assert_eq!(fmi2EnterEventMode(c), ERROR);
-        assert!(host.last_error().contains("Model Exchange is not supported"));
+        assert!(host
+            .last_error()
+            .contains("Model Exchange is not supported"));
         fmi2FreeInstance(c);
     }
 }
@@ -305,9 +398,20 @@ fn strings_and_logger_with_percent_signs() {
     let msgs = host.all();
     assert!(!msgs.is_empty());
     assert!(msgs.iter().all(|m| m.2 == "%s"), "format must always be %s");
-    let model_msg = msgs.iter().find(|m| m.1 == "logModel").expect("logModel message");
-    assert!(model_msg.3.contains("initialised 50% %s %n %d: omega0 = 2 rad/s (100% sure)"), "{:?}", model_msg);
-    assert!(msgs.iter().any(|m| m.1 == "logCalls" && m.3.starts_with("fmi2Instantiate(instanceName=\"inst1\"")));
+    let model_msg = msgs
+        .iter()
+        .find(|m| m.1 == "logModel")
+        .expect("logModel message");
+    assert!(
+        model_msg
+            .3
+            .contains("initialised 50% %s %n %d: omega0 = 2 rad/s (100% sure)"),
+        "{:?}",
+        model_msg
+    );
+    assert!(msgs
+        .iter()
+        .any(|m| m.1 == "logCalls" && m.3.starts_with("fmi2Instantiate(instanceName=\"inst1\"")));
 }
 
 #[test]
@@ -317,7 +421,9 @@ fn debug_logging_categories() {
         let c = host.instantiate("Oscillator", false);
         let cats = [c"logModel".as_ptr(), c"logNoSuchThing".as_ptr()];
         assert_eq!(fmi2SetDebugLogging(c, 1, 2, cats.as_ptr()), ERROR);
-        assert!(host.last_error().contains("unknown log category \"logNoSuchThing\""));
+        assert!(host
+            .last_error()
+            .contains("unknown log category \"logNoSuchThing\""));
         assert_eq!(fmi2Reset(c), OK);
         let cats = [c"logModel".as_ptr()];
         assert_eq!(fmi2SetDebugLogging(c, 1, 1, cats.as_ptr()), OK);
@@ -360,7 +466,10 @@ fn fmu_states_through_c_abi() {
         let mut size = 0;
         assert_eq!(fmi2SerializedFMUstateSize(c, st, &mut size), OK);
         let mut buf = vec![0 as c_char; size];
-        assert_eq!(fmi2SerializeFMUstate(c, st, buf.as_mut_ptr(), size - 1), ERROR);
+        assert_eq!(
+            fmi2SerializeFMUstate(c, st, buf.as_mut_ptr(), size - 1),
+            ERROR
+        );
         assert!(host.last_error().contains("too small"));
         assert_eq!(fmi2SetFMUstate(c, st), OK); // leaves the error state
         assert_eq!(fmi2SerializeFMUstate(c, st, buf.as_mut_ptr(), size), OK);
@@ -370,15 +479,23 @@ fn fmu_states_through_c_abi() {
         assert_eq!(run(c), a);
         // Truncated and garbage bytes.
         let mut st3: fmi2FMUstate = null_mut();
-        assert_eq!(fmi2DeSerializeFMUstate(c, buf.as_ptr(), size / 2, &mut st3), ERROR);
+        assert_eq!(
+            fmi2DeSerializeFMUstate(c, buf.as_ptr(), size / 2, &mut st3),
+            ERROR
+        );
         assert!(st3.is_null());
         assert_eq!(fmi2SetFMUstate(c, st), OK);
-        let garbage = vec![0x41 as c_char; 64];
-        assert_eq!(fmi2DeSerializeFMUstate(c, garbage.as_ptr(), 64, &mut st3), ERROR);
+        let garbage = [0x41 as c_char; 64];
+        assert_eq!(
+            fmi2DeSerializeFMUstate(c, garbage.as_ptr(), 64, &mut st3),
+            ERROR
+        );
         assert_eq!(fmi2DeSerializeFMUstate(c, null(), 10, &mut st3), ERROR);
         // Foreign / stale pointers are refused without being dereferenced.
         assert_eq!(fmi2SetFMUstate(c, 0x1234 as fmi2FMUstate), ERROR);
-        assert!(host.last_error().contains("not a state created by this instance"));
+        assert!(host
+            .last_error()
+            .contains("not a state created by this instance"));
         let stale = st2;
         assert_eq!(fmi2FreeFMUstate(c, &mut st2), OK);
         assert!(st2.is_null());
@@ -441,7 +558,12 @@ fn model_panic_becomes_fatal() {
         init(c);
         assert_eq!(fmi2DoStep(c, 0.0, 0.1, 0), FATAL);
         let fatal: Vec<_> = host.all().into_iter().filter(|m| m.0 == FATAL).collect();
-        assert!(fatal.iter().any(|m| m.3.contains("panic inside the FMU: model bug 100%s")), "{fatal:?}");
+        assert!(
+            fatal
+                .iter()
+                .any(|m| m.3.contains("panic inside the FMU: model bug 100%s")),
+            "{fatal:?}"
+        );
         // In Fatal nothing but fmi2FreeInstance works.
         assert_eq!(fmi2DoStep(c, 0.0, 0.1, 0), FATAL);
         assert_eq!(fmi2Reset(c), FATAL);

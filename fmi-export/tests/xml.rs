@@ -88,7 +88,10 @@ fn validates_against_fmi2_xsd() {
     xsd_validate("Gain", &model_description_xml::<common::Gain>().unwrap());
     // A model with every base type, causality and variability that is allowed.
     let mut info = ModelInfo::new("All kinds", "AllKinds");
-    info.capabilities = Capabilities { can_get_and_set_fmu_state: true, ..Default::default() };
+    info.capabilities = Capabilities {
+        can_get_and_set_fmu_state: true,
+        ..Default::default()
+    };
     info.default_experiment = Some(fmi_export::DefaultExperiment {
         start_time: Some(0.0),
         stop_time: Some(10.0),
@@ -97,15 +100,61 @@ fn validates_against_fmi2_xsd() {
     });
     info.copyright = Some("(c) <test> & \"quotes\"".into());
     let vars = vec![
-        Variable::new("n", VarType::Integer, Causality::Parameter, Variability::Tunable).start_int(3).range(0.0, 8.0),
-        Variable::new("flag", VarType::Boolean, Causality::Input, Variability::Discrete).start_bool(true),
-        Variable::new("name", VarType::String, Causality::Parameter, Variability::Fixed).start_str("a<b>&c"),
-        Variable::new("cnt", VarType::Integer, Causality::Output, Variability::Discrete).initial(Initial::Exact).start_int(0).depends_on(&["flag"]),
-        Variable::new("y", VarType::Real, Causality::Output, Variability::Continuous).initial(Initial::Approx).start(1.0).depends_on(&["u", "flag"]),
+        Variable::new(
+            "n",
+            VarType::Integer,
+            Causality::Parameter,
+            Variability::Tunable,
+        )
+        .start_int(3)
+        .range(0.0, 8.0),
+        Variable::new(
+            "flag",
+            VarType::Boolean,
+            Causality::Input,
+            Variability::Discrete,
+        )
+        .start_bool(true),
+        Variable::new(
+            "name",
+            VarType::String,
+            Causality::Parameter,
+            Variability::Fixed,
+        )
+        .start_str("a<b>&c"),
+        Variable::new(
+            "cnt",
+            VarType::Integer,
+            Causality::Output,
+            Variability::Discrete,
+        )
+        .initial(Initial::Exact)
+        .start_int(0)
+        .depends_on(&["flag"]),
+        Variable::new(
+            "y",
+            VarType::Real,
+            Causality::Output,
+            Variability::Continuous,
+        )
+        .initial(Initial::Approx)
+        .start(1.0)
+        .depends_on(&["u", "flag"]),
         Variable::input("u", 0.0).unit("deg").display_unit("rad"),
-        Variable::new("p", VarType::Real, Causality::Local, Variability::Tunable).initial(Initial::Approx).start(2.0),
-        Variable::new("big", VarType::Real, Causality::Parameter, Variability::Fixed).start(1e300).nominal(1e-20),
-        Variable::new("T", VarType::Real, Causality::Parameter, Variability::Fixed).start(20.0).unit("degC"),
+        Variable::new("p", VarType::Real, Causality::Local, Variability::Tunable)
+            .initial(Initial::Approx)
+            .start(2.0),
+        Variable::new(
+            "big",
+            VarType::Real,
+            Causality::Parameter,
+            Variability::Fixed,
+        )
+        .start(1e300)
+        .nominal(1e-20),
+        Variable::new("T", VarType::Real, Causality::Parameter, Variability::Fixed)
+            .start(20.0)
+            .unit("degC"),
     ];
     let d = build_definition(info, vars).unwrap();
     xsd_validate("AllKinds", &d.to_xml().unwrap());
@@ -145,15 +194,27 @@ fn attr<'a>(a: &'a [(String, String)], k: &str) -> Option<&'a str> {
 #[test]
 fn model_structure_indices_and_dependencies() {
     let els = elements(&xml());
-    let vars: Vec<&Vec<(String, String)>> =
-        els.iter().filter(|e| e.0 == "ScalarVariable").map(|e| &e.1).collect();
+    let vars: Vec<&Vec<(String, String)>> = els
+        .iter()
+        .filter(|e| e.0 == "ScalarVariable")
+        .map(|e| &e.1)
+        .collect();
     let index_of = |name: &str| {
-        1 + vars.iter().position(|a| attr(a, "name") == Some(name)).unwrap()
+        1 + vars
+            .iter()
+            .position(|a| attr(a, "name") == Some(name))
+            .unwrap()
     };
     // Value references per type, in declaration order.
     assert_eq!(attr(vars[0], "valueReference"), Some("0")); // time
-    assert_eq!(attr(vars[index_of("steps") - 1], "valueReference"), Some("0")); // first Integer
-    assert_eq!(attr(vars[index_of("label") - 1], "valueReference"), Some("0")); // first String
+    assert_eq!(
+        attr(vars[index_of("steps") - 1], "valueReference"),
+        Some("0")
+    ); // first Integer
+    assert_eq!(
+        attr(vars[index_of("label") - 1], "valueReference"),
+        Some("0")
+    ); // first String
     assert_eq!(attr(vars[index_of("a") - 1], "valueReference"), Some("10"));
 
     let pos = |tag: &str| els.iter().position(|e| e.0 == tag).unwrap();
@@ -163,7 +224,10 @@ fn model_structure_indices_and_dependencies() {
     let ius: Vec<&Vec<(String, String)>> = els[initial + 1..].iter().map(|e| &e.1).collect();
 
     let want_outputs = ["x", "v", "a", "steps", "g0"].map(index_of);
-    let got: Vec<usize> = outs.iter().map(|a| attr(a, "index").unwrap().parse().unwrap()).collect();
+    let got: Vec<usize> = outs
+        .iter()
+        .map(|a| attr(a, "index").unwrap().parse().unwrap())
+        .collect();
     assert_eq!(got, want_outputs);
     for a in &outs {
         let idx: usize = attr(a, "index").unwrap().parse().unwrap();
@@ -178,9 +242,18 @@ fn model_structure_indices_and_dependencies() {
     }
     // InitialUnknowns: outputs with initial calculated (not the constant g0) and the
     // calculated parameter, sorted by index.
-    let mut want_iu = vec![index_of("x"), index_of("v"), index_of("a"), index_of("steps"), index_of("omega0")];
+    let mut want_iu = vec![
+        index_of("x"),
+        index_of("v"),
+        index_of("a"),
+        index_of("steps"),
+        index_of("omega0"),
+    ];
     want_iu.sort();
-    let got_iu: Vec<usize> = ius.iter().map(|a| attr(a, "index").unwrap().parse().unwrap()).collect();
+    let got_iu: Vec<usize> = ius
+        .iter()
+        .map(|a| attr(a, "index").unwrap().parse().unwrap())
+        .collect();
     assert_eq!(got_iu, want_iu);
     // Capability flags come from the model.
     let cs = &els.iter().find(|e| e.0 == "CoSimulation").unwrap().1;
@@ -188,17 +261,38 @@ fn model_structure_indices_and_dependencies() {
     assert_eq!(attr(cs, "canGetAndSetFMUstate"), Some("true"));
     assert_eq!(attr(cs, "canSerializeFMUstate"), Some("true"));
     assert_eq!(attr(cs, "providesDirectionalDerivative"), Some("false"));
-    assert_eq!(attr(cs, "canHandleVariableCommunicationStepSize"), Some("true"));
+    assert_eq!(
+        attr(cs, "canHandleVariableCommunicationStepSize"),
+        Some("true")
+    );
     let gain = elements(&model_description_xml::<common::Gain>().unwrap());
     let cs = &gain.iter().find(|e| e.0 == "CoSimulation").unwrap().1;
     assert_eq!(attr(cs, "canGetAndSetFMUstate"), Some("false"));
     // Log categories: layer defaults then the model's.
-    let cats: Vec<&str> = els.iter().filter(|e| e.0 == "Category").map(|e| attr(&e.1, "name").unwrap()).collect();
-    assert_eq!(cats, ["logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal", "logCalls", "logAll", "logModel"]);
+    let cats: Vec<&str> = els
+        .iter()
+        .filter(|e| e.0 == "Category")
+        .map(|e| attr(&e.1, "name").unwrap())
+        .collect();
+    assert_eq!(
+        cats,
+        [
+            "logStatusWarning",
+            "logStatusDiscard",
+            "logStatusError",
+            "logStatusFatal",
+            "logCalls",
+            "logAll",
+            "logModel"
+        ]
+    );
     // No start on calculated/independent variables, start on parameters and inputs.
     let start_of = |name: &str| {
         let i = index_of(name);
-        let sv = els.iter().position(|e| e.0 == "ScalarVariable" && attr(&e.1, "name") == Some(name)).unwrap();
+        let sv = els
+            .iter()
+            .position(|e| e.0 == "ScalarVariable" && attr(&e.1, "name") == Some(name))
+            .unwrap();
         let _ = i;
         attr(&els[sv + 1].1, "start").map(str::to_string)
     };
@@ -215,21 +309,53 @@ fn unit_definitions() {
     let mut units = Vec::new();
     for (i, e) in els.iter().enumerate() {
         if e.0 == "Unit" {
-            units.push((attr(&e.1, "name").unwrap().to_string(), els[i + 1].1.clone(), els.get(i + 2).cloned()));
+            units.push((
+                attr(&e.1, "name").unwrap().to_string(),
+                els[i + 1].1.clone(),
+                els.get(i + 2).cloned(),
+            ));
         }
     }
     let names: Vec<&str> = units.iter().map(|u| u.0.as_str()).collect();
     // One per distinct unit, in order of first use.
-    assert_eq!(names, ["s", "kg", "N.s/m", "N/m", "m", "m/s", "1", "N", "m/s2", "rad/s", "J"]);
+    assert_eq!(
+        names,
+        ["s", "kg", "N.s/m", "N/m", "m", "m/s", "1", "N", "m/s2", "rad/s", "J"]
+    );
     let base = |n: &str| &units.iter().find(|u| u.0 == n).unwrap().1;
-    assert_eq!(base("N.s/m"), &vec![("kg".into(), "1".into()), ("s".into(), "-1".into())]);
-    assert_eq!(base("N/m"), &vec![("kg".into(), "1".into()), ("s".into(), "-2".into())]);
-    assert_eq!(base("m/s2"), &vec![("m".into(), "1".into()), ("s".into(), "-2".into())]);
-    assert_eq!(base("J"), &vec![("kg".into(), "1".into()), ("m".into(), "2".into()), ("s".into(), "-2".into())]);
+    assert_eq!(
+        base("N.s/m"),
+        &vec![("kg".into(), "1".into()), ("s".into(), "-1".into())]
+    );
+    assert_eq!(
+        base("N/m"),
+        &vec![("kg".into(), "1".into()), ("s".into(), "-2".into())]
+    );
+    assert_eq!(
+        base("m/s2"),
+        &vec![("m".into(), "1".into()), ("s".into(), "-2".into())]
+    );
+    assert_eq!(
+        base("J"),
+        &vec![
+            ("kg".into(), "1".into()),
+            ("m".into(), "2".into()),
+            ("s".into(), "-2".into())
+        ]
+    );
     assert!(base("1").is_empty());
-    assert_eq!(base("rad/s"), &vec![("s".into(), "-1".into()), ("rad".into(), "1".into())]);
+    assert_eq!(
+        base("rad/s"),
+        &vec![("s".into(), "-1".into()), ("rad".into(), "1".into())]
+    );
     // rad/s carries the rpm display unit: rpm = rad/s * 60/(2 pi).
-    let du = units.iter().find(|u| u.0 == "rad/s").unwrap().2.clone().unwrap();
+    let du = units
+        .iter()
+        .find(|u| u.0 == "rad/s")
+        .unwrap()
+        .2
+        .clone()
+        .unwrap();
     assert_eq!(du.0, "DisplayUnit");
     assert_eq!(attr(&du.1, "name"), Some("rpm"));
     let f: f64 = attr(&du.1, "factor").unwrap().parse().unwrap();
@@ -285,13 +411,19 @@ fn illegal_declarations_are_rejected_naming_the_variable() {
     // Model-level checks.
     let mut bad = info();
     bad.model_identifier = "my model".into();
-    assert!(build_definition(bad, vec![]).unwrap_err().contains("not a valid C identifier"));
+    assert!(build_definition(bad, vec![])
+        .unwrap_err()
+        .contains("not a valid C identifier"));
     let mut bad = info();
     bad.capabilities.can_serialize_fmu_state = true;
-    assert!(build_definition(bad, vec![]).unwrap_err().contains("canSerializeFMUstate requires canGetAndSetFMUstate"));
+    assert!(build_definition(bad, vec![])
+        .unwrap_err()
+        .contains("canSerializeFMUstate requires canGetAndSetFMUstate"));
     let mut bad = info();
     bad.log_categories = vec![fmi_export::LogCategory::new("logCalls", "")];
-    assert!(build_definition(bad, vec![]).unwrap_err().contains("declared twice"));
+    assert!(build_definition(bad, vec![])
+        .unwrap_err()
+        .contains("declared twice"));
 }
 
 #[test]

@@ -4,9 +4,8 @@
 #![allow(dead_code)]
 
 use fmi_export::{
-    Capabilities, FmuModel, InstantiateContext, IntRef, LogCategory, Logger, ModelInfo, RealRef,
-    StateReader, StateWriter, StepOutcome, StrRef, Values, Variable, VarType, Causality,
-    Variability,
+    Capabilities, Causality, FmuModel, InstantiateContext, IntRef, LogCategory, Logger, ModelInfo,
+    RealRef, StateReader, StateWriter, StepOutcome, StrRef, Values, VarType, Variability, Variable,
 };
 
 pub struct Oscillator {
@@ -32,7 +31,11 @@ pub struct Oscillator {
 
 impl Oscillator {
     fn accel(&self, values: &Values) -> f64 {
-        let (m, c, k) = (values.real(self.m), values.real(self.c), values.real(self.k));
+        let (m, c, k) = (
+            values.real(self.m),
+            values.real(self.c),
+            values.real(self.k),
+        );
         (values.real(self.gain) * values.real(self.force) - c * self.v - k * self.x) / m
     }
     fn publish(&self, values: &mut Values) {
@@ -47,25 +50,66 @@ impl Oscillator {
 pub fn oscillator_variables() -> Vec<Variable> {
     vec![
         Variable::time("time").description("Simulation time"),
-        Variable::parameter("m", 1.0).unit("kg").min(1e-9).description("Mass"),
-        Variable::parameter("c", 0.4).unit("N.s/m").min(0.0).description("Damping"),
-        Variable::parameter("k", 4.0).unit("N/m").min(0.0).description("Stiffness"),
-        Variable::parameter("x0", 1.0).unit("m").description("Initial position"),
-        Variable::parameter("v0", 0.0).unit("m/s").description("Initial velocity"),
-        Variable::tunable_parameter("gain", 1.0).unit("1").description("Force gain"),
-        Variable::input("F", 0.0).unit("N").range(-1e6, 1e6).description("External force"),
-        Variable::output("x").unit("m").depends_on::<&str>(&[]).description("Position"),
-        Variable::output("v").unit("m/s").depends_on::<&str>(&[]).description("Velocity"),
-        Variable::output("a").unit("m/s2").depends_on(&["F"]).description("Acceleration"),
-        Variable::new("steps", VarType::Integer, Causality::Output, Variability::Discrete)
+        Variable::parameter("m", 1.0)
+            .unit("kg")
+            .min(1e-9)
+            .description("Mass"),
+        Variable::parameter("c", 0.4)
+            .unit("N.s/m")
+            .min(0.0)
+            .description("Damping"),
+        Variable::parameter("k", 4.0)
+            .unit("N/m")
+            .min(0.0)
+            .description("Stiffness"),
+        Variable::parameter("x0", 1.0)
+            .unit("m")
+            .description("Initial position"),
+        Variable::parameter("v0", 0.0)
+            .unit("m/s")
+            .description("Initial velocity"),
+        Variable::tunable_parameter("gain", 1.0)
+            .unit("1")
+            .description("Force gain"),
+        Variable::input("F", 0.0)
+            .unit("N")
+            .range(-1e6, 1e6)
+            .description("External force"),
+        Variable::output("x")
+            .unit("m")
             .depends_on::<&str>(&[])
-            .description("Number of completed steps"),
-        Variable::parameter("label", 0.0).start_str("osc % 100%").description("Free text"),
-        Variable::new("g0", VarType::Real, Causality::Output, Variability::Constant)
-            .start(9.81)
+            .description("Position"),
+        Variable::output("v")
+            .unit("m/s")
+            .depends_on::<&str>(&[])
+            .description("Velocity"),
+        Variable::output("a")
             .unit("m/s2")
-            .depends_on::<&str>(&[]),
-        Variable::calculated_parameter("omega0").unit("rad/s").display_unit("rpm"),
+            .depends_on(&["F"])
+            .description("Acceleration"),
+        Variable::new(
+            "steps",
+            VarType::Integer,
+            Causality::Output,
+            Variability::Discrete,
+        )
+        .depends_on::<&str>(&[])
+        .description("Number of completed steps"),
+        Variable::parameter("label", 0.0)
+            .start_str("osc % 100%")
+            .description("Free text"),
+        Variable::new(
+            "g0",
+            VarType::Real,
+            Causality::Output,
+            Variability::Constant,
+        )
+        .start(9.81)
+        .unit("m/s2")
+        .depends_on::<&str>(&[]),
+        Variable::calculated_parameter("omega0")
+            .unit("rad/s")
+            .display_unit("rpm"),
         Variable::local("energy").unit("J"),
     ]
 }
@@ -119,7 +163,11 @@ impl FmuModel for Oscillator {
     }
 
     fn exit_initialization(&mut self, values: &mut Values, log: &Logger) -> Result<(), String> {
-        let (m, c, k) = (values.real(self.m), values.real(self.c), values.real(self.k));
+        let (m, c, k) = (
+            values.real(self.m),
+            values.real(self.c),
+            values.real(self.k),
+        );
         if c * c >= 4.0 * k * m {
             return Err(format!(
                 "only the underdamped case is implemented: c^2 = {} >= 4 k m = {}",
@@ -133,12 +181,22 @@ impl FmuModel for Oscillator {
         self.v = values.real(self.v0);
         self.steps = 0;
         self.publish(values);
-        log.info("logModel", format_args!("initialised {}: omega0 = {omega0} rad/s (100% sure)", values.str(self.label)));
+        log.info(
+            "logModel",
+            format_args!(
+                "initialised {}: omega0 = {omega0} rad/s (100% sure)",
+                values.str(self.label)
+            ),
+        );
         Ok(())
     }
 
     fn do_step(&mut self, _t: f64, h: f64, values: &mut Values, log: &Logger) -> StepOutcome {
-        let (m, c, k) = (values.real(self.m), values.real(self.c), values.real(self.k));
+        let (m, c, k) = (
+            values.real(self.m),
+            values.real(self.c),
+            values.real(self.k),
+        );
         let f = values.real(self.gain) * values.real(self.force);
         if f.abs() > 1e5 {
             return StepOutcome::Discard(format!("force {f} N too large for one step"));
@@ -205,7 +263,11 @@ impl FmuModel for Gain {
         ])
     }
     fn new(ctx: &InstantiateContext) -> Result<Self, String> {
-        Ok(Gain { u: ctx.real("u")?, y: ctx.real("y")?, k: ctx.real("k")? })
+        Ok(Gain {
+            u: ctx.real("u")?,
+            y: ctx.real("y")?,
+            k: ctx.real("k")?,
+        })
     }
     fn exit_initialization(&mut self, v: &mut Values, _log: &Logger) -> Result<(), String> {
         v.set_real(self.y, v.real(self.k) * v.real(self.u));
