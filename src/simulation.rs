@@ -1,1 +1,799 @@
-//! Closed-loop simulation in process: plant, motors, battery and a controller.
+//! Closed-loop simulation in process: plant, (optionally) DC motors and battery, and a
+//! controller sampled at a fixed control period; plus the thesis's step tests (Figs 4-24..4-37)
+//! and the reproduction report.
+//!
+//! One control period `dt` (default 1 ms):
+//! 1. the controller reads the exact state (no sensor model here) and gives rotor speed
+//!    references;
+//! 2. [`Actuation::IdealRotorSpeeds`]: the references go straight into the dynamics (as in the
+//!    thesis's Simulink model); [`Actuation::DcMotors`]: each reference becomes a voltage
+//!    through the motor's steady-state inverse ([`crate::control::speeds_to_voltages`]), the
+//!    driver clamps it to the battery's terminal voltage, the motor states are integrated
+//!    over `dt` (RK4, sub-stepped below the motor's own time constants), and the plant sees
+//!    the mean of the rotor speeds at the start and the end of the period;
+//! 3. the rigid body is integrated over `dt` with the rotor speeds held (RK4);
+//! 4. battery: current = sum of the motor currents (mean over the period), supply voltage =
+//!    terminal voltage `OCV(soc) - R_int i` (the previous period's current: the driver and
+//!    the battery form an algebraic loop that one period of delay breaks), charge counted
+//!    exactly, energy drawn `E += v_terminal i dt`.
+
+use crate::control::{
+    speeds_to_voltages, Controller, Reference, ThesisQuadController, ThesisQuadGains,
+    ThesisSixMotorController, ThesisSixMotorGains,
+};
+use crate::dynamics::{Multirotor, PlantInputs, RigidBodyState};
+use crate::error::ModelError;
+use crate::motor::{DcMotor, MotorState};
+use crate::preset::{Preset, Vehicle};
+use nalgebra::Vector3;
+use std::fmt::Write as _;
+
+/// How the controller's rotor speed references reach the rotors.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Actuation {
+    /// Rotor speeds equal their references (the thesis's simulation).
+    IdealRotorSpeeds,
+    /// Voltages through the DC motor models, powered by the battery.
+    DcMotors,
+}
+
+impl Actuation {
+    pub fn label(self) -> &'static str {
+        match self {
+            Actuation::IdealRotorSpeeds => "ideal rotor speeds",
+            Actuation::DcMotors => "DC motors + battery",
+        }
+    }
+}
+
+/// Settings of a closed-loop run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimulationConfig {
+    /// Control period; also the plant's integration step (s).
+    pub control_period_s: f64,
+    pub actuation: Actuation,
+    /// Log every `log_every`-th control period (1 = every period, 0 = no log).
+    pub log_every: usize,
+    /// Wind velocity, world frame (m/s).
+    pub wind_world_m_s: Vector3<f64>,
+}
+
+impl Default for SimulationConfig {
+    fn default() -> Self {
+        SimulationConfig {
+            control_period_s: 1e-3,
+            actuation: Actuation::IdealRotorSpeeds,
+            log_every: 1,
+            wind_world_m_s: Vector3::zeros(),
+        }
+    }
+}
+
+/// One row of the time series.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogRecord {
+    pub time_s: f64,
+    pub position_m: [f64; 3],
+    /// Z-Y-X Euler angles (roll, pitch, yaw) (rad).
+    pub euler_rad: [f64; 3],
+    /// World-frame velocity (m/s).
+    pub velocity_world_m_s: [f64; 3],
+    /// Body angular velocity (p, q, r) (rad/s).
+    pub angular_velocity_body_rad_s: [f64; 3],
+    pub rotor_speed_references_rad_s: Vec<f64>,
+    pub rotor_speeds_rad_s: Vec<f64>,
+    /// Motor terminal voltages (V); empty with ideal rotor speeds.
+    pub voltages_v: Vec<f64>,
+    pub currents_a: Vec<f64>,
+    pub battery_voltage_v: f64,
+    pub state_of_charge: f64,
+    pub energy_j: f64,
+}
+
+/// Plant + controller (+ motors and battery) in closed loop.
+pub struct ClosedLoop {
+    pub plant: Multirotor,
+    pub controller: Box<dyn Controller>,
+    pub config: SimulationConfig,
+    pub vehicle: Vehicle,
+    motors: Vec<DcMotor>,
+    motor_substeps: usize,
+    pub motor_states: Vec<MotorState>,
+    pub state_of_charge: f64,
+    /// Energy drawn from the battery so far (J).
+    pub energy_j: f64,
+    pub battery_current_a: f64,
+    pub battery_voltage_v: f64,
+    references: Vec<f64>,
+    voltages: Vec<f64>,
+    currents: Vec<f64>,
+    rotor_speeds: Vec<f64>,
+    steps: u64,
+    pub log: Vec<LogRecord>,
+}
+
+/// RK4 sub-steps that keep `h * (fastest motor rate)` at or below 0.5.
+fn motor_substeps(motors: &[DcMotor], rotors: &[crate::airframe::Rotor], dt: f64) -> usize {
+    let mut fastest: f64 = 0.0;
+    for (motor, rotor) in motors.iter().zip(rotors) {
+        let p = &motor.parameters;
+        let electrical_damping = p.torque_constant_n_m_a
+            * p.back_emf_constant_v_s_rad
+            * p.gearbox_efficiency
+            * p.gear_ratio
+            * p.gear_ratio
+            / p.resistance_ohm;
+        let load_damping =
+            2.0 * motor.load.drag_torque_coefficient_n_m_s2 * rotor.max_speed_rad_s * 1.5;
+        fastest =
+            fastest.max((electrical_damping + load_damping) / motor.equivalent_inertia_kg_m2());
+        if p.inductance_h > 0.0 {
+            fastest = fastest.max(p.resistance_ohm / p.inductance_h);
+        }
+    }
+    ((dt * fastest / 0.5).ceil() as usize).clamp(1, 100_000)
+}
+
+impl ClosedLoop {
+    /// Starts at `initial`. The motors start at the hover trim speeds when the vehicle starts
+    /// in the air (so that a hover start is a trimmed start), at rest on the floor.
+    pub fn new(
+        vehicle: &Vehicle,
+        controller: Box<dyn Controller>,
+        initial: RigidBodyState,
+        config: SimulationConfig,
+    ) -> Result<ClosedLoop, ModelError> {
+        crate::error::require_positive("simulation.control_period_s", config.control_period_s)?;
+        let airframe = vehicle.airframe.clone();
+        let n = airframe.rotor_count();
+        let motors = (0..n)
+            .map(|i| crate::trim::motor_for_rotor(vehicle, i))
+            .collect::<Result<Vec<_>, _>>()?;
+        let plant = Multirotor::new(airframe, initial);
+        let airborne = !plant.on_ground;
+        let start_speeds = if airborne {
+            crate::trim::hover(vehicle)
+                .map(|trim| trim.rotor_speeds_rad_s)
+                .unwrap_or_else(|_| vec![0.0; n])
+        } else {
+            vec![0.0; n]
+        };
+        let motor_states: Vec<MotorState> = start_speeds
+            .iter()
+            .zip(&motors)
+            .map(|(&speed, motor)| MotorState {
+                rotor_speed_rad_s: speed,
+                current_a: motor.steady_current(speed),
+            })
+            .collect();
+        let state_of_charge = vehicle.battery.parameters.initial_state_of_charge;
+        let currents: Vec<f64> = motor_states.iter().map(|s| s.current_a).collect();
+        let battery_current: f64 = if config.actuation == Actuation::DcMotors {
+            currents.iter().sum()
+        } else {
+            0.0
+        };
+        let battery_voltage = vehicle
+            .battery
+            .terminal_voltage(state_of_charge, battery_current);
+        let voltages = if config.actuation == Actuation::DcMotors {
+            speeds_to_voltages(&motors, &start_speeds)
+        } else {
+            Vec::new()
+        };
+        let motor_substeps =
+            motor_substeps(&motors, &vehicle.airframe.rotors, config.control_period_s);
+        let mut closed_loop = ClosedLoop {
+            plant,
+            controller,
+            config,
+            vehicle: vehicle.clone(),
+            motors,
+            motor_substeps,
+            motor_states,
+            state_of_charge,
+            energy_j: 0.0,
+            battery_current_a: battery_current,
+            battery_voltage_v: battery_voltage,
+            references: start_speeds.clone(),
+            voltages,
+            currents: Vec::new(),
+            rotor_speeds: start_speeds,
+            steps: 0,
+            log: Vec::new(),
+        };
+        if closed_loop.config.actuation == Actuation::DcMotors {
+            closed_loop.currents = currents;
+        }
+        if closed_loop.config.log_every > 0 {
+            closed_loop.record();
+        }
+        Ok(closed_loop)
+    }
+
+    pub fn time_s(&self) -> f64 {
+        self.plant.time_s
+    }
+
+    pub fn state(&self) -> &RigidBodyState {
+        &self.plant.state
+    }
+
+    /// Rotor speeds the plant saw in the last period (rad/s).
+    pub fn rotor_speeds(&self) -> &[f64] {
+        &self.rotor_speeds
+    }
+
+    /// One control period with a reference.
+    pub fn step(&mut self, reference: &Reference) {
+        let dt = self.config.control_period_s;
+        let state = self.plant.state;
+        if self.config.actuation == Actuation::DcMotors {
+            // The drives cannot exceed the steady speed at the present supply voltage.
+            let supply = self.battery_voltage_v;
+            let limits: Vec<f64> = self
+                .motors
+                .iter()
+                .map(|m| m.steady_speed(supply.min(m.parameters.max_voltage_v)))
+                .collect();
+            self.controller.set_rotor_speed_limits(&limits);
+        }
+        self.references = self.controller.update(dt, &state, reference);
+        let speeds = match self.config.actuation {
+            Actuation::IdealRotorSpeeds => self.references.clone(),
+            Actuation::DcMotors => self.step_motors(dt),
+        };
+        self.rotor_speeds = speeds;
+        let inputs = PlantInputs {
+            rotor_speeds_rad_s: self.rotor_speeds.clone(),
+            wind_world_m_s: self.config.wind_world_m_s,
+        };
+        self.plant.advance(&inputs, dt, dt);
+        self.steps += 1;
+        if self.config.log_every > 0 && self.steps % self.config.log_every as u64 == 0 {
+            self.record();
+        }
+    }
+
+    /// Motors and battery over one period; returns the rotor speeds the plant sees.
+    fn step_motors(&mut self, dt: f64) -> Vec<f64> {
+        let supply = self.battery_voltage_v;
+        self.voltages = speeds_to_voltages(&self.motors, &self.references);
+        let mut mean_speeds = Vec::with_capacity(self.motors.len());
+        let mut total_current = 0.0;
+        self.currents.clear();
+        for ((motor, state), &command) in self
+            .motors
+            .iter()
+            .zip(self.motor_states.iter_mut())
+            .zip(&self.voltages)
+        {
+            let start = *state;
+            let start_current = motor.outputs(&start, command, supply, 0.0).current_a;
+            motor.step(state, command, supply, dt, self.motor_substeps);
+            let end = motor.outputs(state, command, supply, 0.0);
+            let current = 0.5 * (start_current + end.current_a);
+            total_current += current;
+            self.currents.push(end.current_a);
+            mean_speeds.push(0.5 * (start.rotor_speed_rad_s + state.rotor_speed_rad_s));
+        }
+        // The drivers deliver the clamped terminal voltage; log that.
+        for (voltage, motor) in self.voltages.iter_mut().zip(&self.motors) {
+            *voltage = motor.terminal_voltage(*voltage, supply);
+        }
+        let battery = &self.vehicle.battery;
+        let terminal = battery.terminal_voltage(self.state_of_charge, total_current);
+        self.energy_j += terminal * total_current * dt;
+        self.state_of_charge = battery.step(self.state_of_charge, total_current, dt);
+        self.battery_current_a = total_current;
+        self.battery_voltage_v = battery.terminal_voltage(self.state_of_charge, total_current);
+        mean_speeds
+    }
+
+    /// Runs for `duration_s` with a reference that may depend on time.
+    pub fn run(&mut self, duration_s: f64, reference_at: impl Fn(f64) -> Reference) {
+        let periods = (duration_s / self.config.control_period_s).round() as u64;
+        for _ in 0..periods {
+            let reference = reference_at(self.time_s());
+            self.step(&reference);
+        }
+    }
+
+    fn record(&mut self) {
+        let s = &self.plant.state;
+        let (roll, pitch, yaw) = s.euler_angles();
+        let v = s.velocity_world_m_s();
+        let w = s.angular_velocity_body_rad_s;
+        self.log.push(LogRecord {
+            time_s: self.plant.time_s,
+            position_m: [s.position_m.x, s.position_m.y, s.position_m.z],
+            euler_rad: [roll, pitch, yaw],
+            velocity_world_m_s: [v.x, v.y, v.z],
+            angular_velocity_body_rad_s: [w.x, w.y, w.z],
+            rotor_speed_references_rad_s: self.references.clone(),
+            rotor_speeds_rad_s: self.rotor_speeds.clone(),
+            voltages_v: self.voltages.clone(),
+            currents_a: self.currents.clone(),
+            battery_voltage_v: self.battery_voltage_v,
+            state_of_charge: self.state_of_charge,
+            energy_j: self.energy_j,
+        });
+    }
+
+    /// The log as CSV (header line, then one line per record).
+    pub fn csv(&self) -> String {
+        log_to_csv(&self.log, self.plant.airframe.rotor_count())
+    }
+
+    pub fn write_csv(&self, mut writer: impl std::io::Write) -> std::io::Result<()> {
+        writer.write_all(self.csv().as_bytes())
+    }
+}
+
+/// CSV text of a log: `t_s, x_m, y_m, z_m, roll_rad, pitch_rad, yaw_rad, vx_m_s, vy_m_s,
+/// vz_m_s, p_rad_s, q_rad_s, r_rad_s, w_ref_i, w_i, v_i, i_i (per rotor), battery_v, soc,
+/// energy_j`.
+pub fn log_to_csv(log: &[LogRecord], rotors: usize) -> String {
+    let mut out = String::from(
+        "t_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad,vx_m_s,vy_m_s,vz_m_s,p_rad_s,q_rad_s,r_rad_s",
+    );
+    for prefix in ["w_ref", "w", "v", "i"] {
+        for i in 1..=rotors {
+            let unit = match prefix {
+                "v" => "v",
+                "i" => "a",
+                _ => "rad_s",
+            };
+            let _ = write!(out, ",{prefix}{i}_{unit}");
+        }
+    }
+    out.push_str(",battery_v,soc,energy_j\n");
+    for r in log {
+        let _ = write!(out, "{}", r.time_s);
+        for x in r
+            .position_m
+            .iter()
+            .chain(&r.euler_rad)
+            .chain(&r.velocity_world_m_s)
+            .chain(&r.angular_velocity_body_rad_s)
+        {
+            let _ = write!(out, ",{x}");
+        }
+        for series in [
+            &r.rotor_speed_references_rad_s,
+            &r.rotor_speeds_rad_s,
+            &r.voltages_v,
+            &r.currents_a,
+        ] {
+            for i in 0..rotors {
+                match series.get(i) {
+                    Some(x) => {
+                        let _ = write!(out, ",{x}");
+                    }
+                    None => out.push(','),
+                }
+            }
+        }
+        let _ = writeln!(
+            out,
+            ",{},{},{}",
+            r.battery_voltage_v, r.state_of_charge, r.energy_j
+        );
+    }
+    out
+}
+
+// ---------------------------------------------------------------------------------------
+// Step tests
+// ---------------------------------------------------------------------------------------
+
+/// Time of the step in every thesis step test (s), as in the figures.
+pub const STEP_TIME_S: f64 = 1.0;
+/// Hover altitude before the step (m). The thesis starts at z = 0 (it has no floor); the
+/// general model rests on the floor there, so every test starts hovering, and the altitude
+/// test steps from 10 m to 11 m. 10 m rather than 1 m: a 1 rad roll or pitch needs
+/// 1/cos(1) = 1.85 times the weight in thrust to hold height, which presets with a
+/// thrust-to-weight ratio near 2 (and the body's aerodynamic lift at the 10+ m/s the tilt
+/// then produces) cannot always give; the vehicle sinks, and from 1 m it would hit the floor
+/// (which levels it) within the 5 s after the step.
+pub const START_ALTITUDE_M: f64 = 10.0;
+/// Length of a step-test run (s): 5 s after the step.
+pub const STEP_TEST_DURATION_S: f64 = 6.0;
+/// Band of the settling time, as a fraction of the step.
+pub const SETTLING_BAND: f64 = 0.02;
+
+/// The controlled variable of a step test.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StepAxis {
+    Roll,
+    Pitch,
+    Yaw,
+    X,
+    Z,
+}
+
+impl StepAxis {
+    pub fn label(self) -> &'static str {
+        match self {
+            StepAxis::Roll => "roll 1 rad",
+            StepAxis::Pitch => "pitch 1 rad",
+            StepAxis::Yaw => "yaw 1 rad",
+            StepAxis::X => "x +1 m",
+            StepAxis::Z => "altitude +1 m",
+        }
+    }
+
+    fn value(self, record: &LogRecord) -> f64 {
+        match self {
+            StepAxis::Roll => record.euler_rad[0],
+            StepAxis::Pitch => record.euler_rad[1],
+            StepAxis::Yaw => record.euler_rad[2],
+            StepAxis::X => record.position_m[0],
+            StepAxis::Z => record.position_m[2],
+        }
+    }
+}
+
+/// Which of the thesis's two control laws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ThesisLaw {
+    Quadrotor,
+    SixMotor,
+}
+
+/// One of the thesis's step tests.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepTest {
+    pub law: ThesisLaw,
+    pub axis: StepAxis,
+    pub amplitude: f64,
+    /// The printed time to reach the command (s).
+    pub thesis_reach_time_s: f64,
+    pub figure: &'static str,
+}
+
+/// The eight printed step tests.
+pub fn thesis_step_tests() -> Vec<StepTest> {
+    use StepAxis::*;
+    use ThesisLaw::*;
+    let test = |law, axis, time, figure| StepTest {
+        law,
+        axis,
+        amplitude: 1.0,
+        thesis_reach_time_s: time,
+        figure,
+    };
+    vec![
+        test(Quadrotor, Roll, 0.95, "4-24"),
+        test(Quadrotor, Pitch, 0.85, "4-25"),
+        test(Quadrotor, Yaw, 1.0, "4-26"),
+        test(Quadrotor, Z, 0.8, "4-29"),
+        test(SixMotor, Roll, 1.0, "4-31"),
+        test(SixMotor, Yaw, 0.95, "4-33"),
+        test(SixMotor, X, 1.0, "4-34"),
+        test(SixMotor, Z, 0.85, "4-36"),
+    ]
+}
+
+/// How a step response reaches its command.
+///
+/// - `reach_time_s`: time from the step until the response first covers 95 % of the step
+///   (linear interpolation between samples) — the thesis's "takes 0.95 s to reach 1 rad".
+/// - `settling_time_s`: time from the step until the response last enters the ±2 % band
+///   around the command and stays there to the end of the run (`None` if it never does).
+/// - `overshoot`: largest excursion beyond the command, as a fraction of the step.
+/// - `final_error`: command minus response at the end, as a fraction of the step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepMetrics {
+    pub reach_time_s: Option<f64>,
+    pub settling_time_s: Option<f64>,
+    pub overshoot: f64,
+    pub final_error: f64,
+}
+
+/// Step metrics of a sampled response (`times` increasing), step from `initial` to `target`
+/// at `step_time_s`.
+pub fn step_metrics(
+    times: &[f64],
+    values: &[f64],
+    step_time_s: f64,
+    initial: f64,
+    target: f64,
+) -> StepMetrics {
+    let step = target - initial;
+    let progress = |v: f64| (v - initial) / step;
+    let mut reach = None;
+    let mut overshoot: f64 = 0.0;
+    let mut last_outside: Option<f64> = Some(step_time_s);
+    let mut previous: Option<(f64, f64)> = None;
+    for (&t, &v) in times.iter().zip(values) {
+        if t < step_time_s - 1e-12 {
+            continue;
+        }
+        let p = progress(v);
+        if reach.is_none() && p >= crate::control::thesis::REACH_FRACTION {
+            let crossing = match previous {
+                Some((t0, p0)) if p0 < p => {
+                    t0 + (t - t0) * (crate::control::thesis::REACH_FRACTION - p0) / (p - p0)
+                }
+                _ => t,
+            };
+            reach = Some(crossing - step_time_s);
+        }
+        overshoot = overshoot.max(p - 1.0);
+        if (p - 1.0).abs() > SETTLING_BAND {
+            last_outside = Some(t);
+        }
+        previous = Some((t, p));
+    }
+    let end = previous.map(|(_, p)| p).unwrap_or(0.0);
+    let settling = match (last_outside, times.last()) {
+        (Some(t), Some(&t_end)) if t < t_end => Some(t - step_time_s),
+        _ => None,
+    };
+    StepMetrics {
+        reach_time_s: reach,
+        settling_time_s: settling,
+        overshoot,
+        final_error: 1.0 - end,
+    }
+}
+
+/// The outcome of one step test.
+#[derive(Debug, Clone)]
+pub struct StepResponse {
+    pub test: StepTest,
+    pub vehicle_name: String,
+    pub actuation: Actuation,
+    pub metrics: StepMetrics,
+    /// Largest |pitch| over the run (rad): the six-motor design should keep it near 0.
+    pub max_abs_pitch_rad: f64,
+    /// Largest horizontal distance from the start over the run (m).
+    pub max_horizontal_drift_m: f64,
+    pub log: Vec<LogRecord>,
+}
+
+/// The reference of a step test at time `t`.
+pub fn step_reference(test: &StepTest, t: f64) -> Reference {
+    let mut reference = Reference::position(0.0, 0.0, START_ALTITUDE_M, 0.0);
+    if t >= STEP_TIME_S - 1e-12 {
+        match test.axis {
+            StepAxis::Roll => reference.roll_rad = test.amplitude,
+            StepAxis::Pitch => reference.pitch_rad = test.amplitude,
+            StepAxis::Yaw => reference.yaw_rad = test.amplitude,
+            StepAxis::X => reference.x_m = test.amplitude,
+            StepAxis::Z => reference.z_m = START_ALTITUDE_M + test.amplitude,
+        }
+    }
+    reference
+}
+
+/// The thesis controller for a test, with the thesis gains.
+pub fn thesis_controller(
+    law: ThesisLaw,
+    vehicle: &Vehicle,
+) -> Result<Box<dyn Controller>, ModelError> {
+    Ok(match law {
+        ThesisLaw::Quadrotor => Box::new(ThesisQuadController::new(
+            &vehicle.airframe,
+            ThesisQuadGains::thesis(),
+        )?),
+        ThesisLaw::SixMotor => Box::new(ThesisSixMotorController::new(
+            &vehicle.airframe,
+            ThesisSixMotorGains::thesis(),
+        )?),
+    })
+}
+
+/// Runs one step test on a vehicle: hover at [`START_ALTITUDE_M`], step at [`STEP_TIME_S`],
+/// [`STEP_TEST_DURATION_S`] in all, 1 ms control period.
+pub fn run_step_test(
+    test: &StepTest,
+    vehicle: &Vehicle,
+    actuation: Actuation,
+) -> Result<StepResponse, ModelError> {
+    let controller = thesis_controller(test.law, vehicle)?;
+    let config = SimulationConfig {
+        actuation,
+        ..Default::default()
+    };
+    let initial = RigidBodyState::at_rest(Vector3::new(0.0, 0.0, START_ALTITUDE_M), 0.0, 0.0, 0.0);
+    let mut closed_loop = ClosedLoop::new(vehicle, controller, initial, config)?;
+    let reference_test = test.clone();
+    closed_loop.run(STEP_TEST_DURATION_S, move |t| {
+        step_reference(&reference_test, t)
+    });
+    let log = std::mem::take(&mut closed_loop.log);
+    let times: Vec<f64> = log.iter().map(|r| r.time_s).collect();
+    let values: Vec<f64> = log.iter().map(|r| test.axis.value(r)).collect();
+    let initial_value = match test.axis {
+        StepAxis::Z => START_ALTITUDE_M,
+        _ => 0.0,
+    };
+    let metrics = step_metrics(
+        &times,
+        &values,
+        STEP_TIME_S,
+        initial_value,
+        initial_value + test.amplitude,
+    );
+    let max_abs_pitch_rad = log.iter().map(|r| r.euler_rad[1].abs()).fold(0.0, f64::max);
+    let max_horizontal_drift_m = log
+        .iter()
+        .map(|r| match test.axis {
+            // In the x test the x motion is the response, not drift: only y counts.
+            StepAxis::X => r.position_m[1].abs(),
+            _ => r.position_m[0].hypot(r.position_m[1]),
+        })
+        .fold(0.0, f64::max);
+    Ok(StepResponse {
+        test: test.clone(),
+        vehicle_name: vehicle.airframe.name.clone(),
+        actuation,
+        metrics,
+        max_abs_pitch_rad,
+        max_horizontal_drift_m,
+        log,
+    })
+}
+
+/// The preset each thesis law is reproduced on: (printed-numbers preset, consistent preset).
+pub fn presets_for(law: ThesisLaw) -> (&'static str, &'static str) {
+    match law {
+        ThesisLaw::Quadrotor => ("thesis-quad", "syma-x5c"),
+        ThesisLaw::SixMotor => ("thesis-six-motor", "six-motor"),
+    }
+}
+
+fn format_time(value: Option<f64>) -> String {
+    match value {
+        Some(t) => format!("{t:.2} s"),
+        None => "not reached".to_string(),
+    }
+}
+
+/// Runs every thesis step test on the thesis presets (ideal rotor speeds, as the thesis did,
+/// then with DC motors and battery) and on the physically consistent presets, and prints
+/// `test | thesis value | model value` tables.
+pub fn reproduction_report() -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "Thesis step tests (Figs 4-24..4-37): step at t = {STEP_TIME_S} s from hover at {START_ALTITUDE_M} m."
+    );
+    let _ = writeln!(
+        out,
+        "reach = time from the step to first cover 95 % of it; settle = time to stay within +-2 %.\n\
+         Gains: closed-form PD design (Kp = wn^2, Kd = 2 zeta wn, zeta = 0.9, wn = 4.014 / printed time)."
+    );
+    let variants = [
+        (false, Actuation::IdealRotorSpeeds),
+        (false, Actuation::DcMotors),
+        (true, Actuation::IdealRotorSpeeds),
+        (true, Actuation::DcMotors),
+    ];
+    for (consistent, actuation) in variants {
+        let _ = writeln!(
+            out,
+            "\n## {} presets, {}",
+            if consistent {
+                "consistent"
+            } else {
+                "thesis (as printed)"
+            },
+            actuation.label()
+        );
+        let _ = writeln!(
+            out,
+            "{:<28} | {:<10} | {:<9} | {:<9} | {:<9} | {:<10} | {}",
+            "test", "thesis", "model", "settle", "overshoot", "final err", "max |pitch|"
+        );
+        for test in thesis_step_tests() {
+            let (printed, physical) = presets_for(test.law);
+            let preset_name = if consistent { physical } else { printed };
+            let label = format!(
+                "{} {} (Fig {})",
+                match test.law {
+                    ThesisLaw::Quadrotor => "quad",
+                    ThesisLaw::SixMotor => "six-motor",
+                },
+                test.axis.label(),
+                test.figure
+            );
+            let result = Preset::shipped(preset_name)
+                .and_then(|preset| preset.build())
+                .and_then(|vehicle| run_step_test(&test, &vehicle, actuation));
+            match result {
+                Ok(response) => {
+                    let m = response.metrics;
+                    let _ = writeln!(
+                        out,
+                        "{:<28} | {:<10} | {:<9} | {:<9} | {:<9} | {:<10} | {:.3} rad",
+                        label,
+                        format!("{:.2} s", test.thesis_reach_time_s),
+                        format_time(m.reach_time_s),
+                        format_time(m.settling_time_s),
+                        format!("{:.1} %", 100.0 * m.overshoot),
+                        format!("{:.2e}", m.final_error),
+                        response.max_abs_pitch_rad
+                    );
+                }
+                Err(error) => {
+                    let _ = writeln!(
+                        out,
+                        "{label:<28} | {:.2} s | error: {error}",
+                        test.thesis_reach_time_s
+                    );
+                }
+            }
+        }
+    }
+    let _ = writeln!(
+        out,
+        "\nSix-motor pitch: thesis 0 in every test; the model holds it at 0 except while braking in\n\
+         the x test (the pushers cannot pull, so the law tilts nose-up to stop)."
+    );
+    out
+}
+
+/// The step tests as [`crate::reproduction::Claim`]s for the `multirotor reproduce` table:
+/// one row per printed test on the thesis preset with ideal rotor speeds (as the thesis
+/// simulated), the DC-motor and consistent-preset results in the note, plus the six-motor
+/// pitch claim.
+pub fn thesis_step_claims() -> Result<Vec<crate::reproduction::Claim>, ModelError> {
+    let build = |name: &str| Preset::shipped(name).and_then(|preset| preset.build());
+    let mut claims = Vec::new();
+    let mut six_motor_pitch: f64 = 0.0;
+    let mut six_motor_x_pitch: f64 = 0.0;
+    for test in thesis_step_tests() {
+        let (printed, physical) = presets_for(test.law);
+        let thesis_vehicle = build(printed)?;
+        let consistent_vehicle = build(physical)?;
+        let ideal = run_step_test(&test, &thesis_vehicle, Actuation::IdealRotorSpeeds)?;
+        let dc = run_step_test(&test, &thesis_vehicle, Actuation::DcMotors)?;
+        let consistent = run_step_test(&test, &consistent_vehicle, Actuation::IdealRotorSpeeds)?;
+        let consistent_dc = run_step_test(&test, &consistent_vehicle, Actuation::DcMotors)?;
+        if test.law == ThesisLaw::SixMotor {
+            if test.axis == StepAxis::X {
+                six_motor_x_pitch = ideal.max_abs_pitch_rad;
+            } else {
+                six_motor_pitch = six_motor_pitch.max(ideal.max_abs_pitch_rad);
+            }
+        }
+        let law = match test.law {
+            ThesisLaw::Quadrotor => "quad",
+            ThesisLaw::SixMotor => "six-motor",
+        };
+        claims.push(crate::reproduction::Claim {
+            name: format!(
+                "{law} {} reach time (Fig {})",
+                test.axis.label(),
+                test.figure
+            ),
+            thesis: format!("{:.2} s", test.thesis_reach_time_s),
+            model: format_time(ideal.metrics.reach_time_s),
+            note: format!(
+                "{printed}, ideal rotor speeds; 95 % rise, 2 % settle {}, overshoot {:.1} %; \
+                 DC motors {}; {physical}: {} (DC motors {})",
+                format_time(ideal.metrics.settling_time_s),
+                100.0 * ideal.metrics.overshoot,
+                format_time(dc.metrics.reach_time_s),
+                format_time(consistent.metrics.reach_time_s),
+                format_time(consistent_dc.metrics.reach_time_s),
+            ),
+        });
+    }
+    claims.push(crate::reproduction::Claim {
+        name: "six-motor pitch in the roll, yaw, z steps (Fig 4-32)".to_string(),
+        thesis: "0".to_string(),
+        model: format!("max |pitch| {six_motor_pitch:.4} rad"),
+        note: "pitch hold at 0 (the general model keeps the pushers' pitch moment)".to_string(),
+    });
+    claims.push(crate::reproduction::Claim {
+        name: "six-motor pitch in the x step".to_string(),
+        thesis: "0".to_string(),
+        model: format!("max |pitch| {six_motor_x_pitch:.3} rad"),
+        note: "braking tilt: the pushers cannot pull (unidirectional propellers)".to_string(),
+    });
+    Ok(claims)
+}
