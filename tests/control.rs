@@ -1,0 +1,460 @@
+//! Controllers: allocation from E_B, the voltage inverse, the cascaded position controller
+//! (hover, steps, speed limit, anti-windup, six-motor level flight), state round trips and
+//! gain validation. Every vehicle comes from the shipped presets (the general airframe).
+
+use multirotor::control::*;
+use multirotor::simulation::{Actuation, ClosedLoop, SimulationConfig};
+use multirotor::{Preset, RigidBodyState, Vehicle};
+use nalgebra::{DVector, Vector3};
+
+fn vehicle(name: &str) -> Vehicle {
+    Preset::shipped(name).unwrap().build().unwrap()
+}
+
+fn hover_state(z: f64) -> RigidBodyState {
+    RigidBodyState::at_rest(Vector3::new(0.0, 0.0, z), 0.0, 0.0, 0.0)
+}
+
+/// E_B (rows of the allocation) applied to the allocation of a reachable wrench returns it.
+fn check_round_trip(name: &str, axes: &[WrenchAxis], demand: &[f64]) {
+    let v = vehicle(name);
+    let allocator = Allocator::new(&v.airframe, axes).unwrap();
+    let full = v.airframe.motion_matrix();
+    for x in [
+        allocator.unbounded(demand),
+        allocator.allocate_prioritised(demand).speeds_squared,
+    ] {
+        let wrench = &full * DVector::from_vec(x.clone());
+        for (k, axis) in axes.iter().enumerate() {
+            let got = wrench[axis.row()];
+            let scale = demand[k]
+                .abs()
+                .max(1e-3 * demand.iter().fold(0.0_f64, |a, b| a.max(b.abs())));
+            assert!(
+                (got - demand[k]).abs() <= 1e-9 * scale.max(1e-12),
+                "{name} {axis:?}: E_B W^2 = {got}, demanded {}",
+                demand[k]
+            );
+        }
+        assert!(x.iter().all(|w2| *w2 >= 0.0), "{name}: negative W^2 {x:?}");
+    }
+    let allocation = allocator.allocate_prioritised(demand);
+    assert!(
+        !allocation.saturated,
+        "{name}: an in-range wrench saturated"
+    );
+}
+
+#[test]
+fn allocation_reproduces_the_wrench_quad_layouts() {
+    use WrenchAxis::*;
+    for name in ["syma-x5c", "thesis-quad"] {
+        let v = vehicle(name);
+        let weight = v.airframe.mass_kg * v.airframe.gravity_m_s2;
+        let i = v.airframe.inertia_kg_m2;
+        // Thrust 1.1 W with 2 rad/s^2 roll, -1.5 pitch, 0.3 yaw angular acceleration.
+        let demand = [
+            1.1 * weight,
+            2.0 * i[(0, 0)],
+            -1.5 * i[(1, 1)],
+            0.3 * i[(2, 2)],
+        ];
+        check_round_trip(name, &[Fz, Mx, My, Mz], &demand);
+    }
+}
+
+#[test]
+fn allocation_reproduces_the_wrench_six_motor() {
+    use WrenchAxis::*;
+    for name in ["six-motor", "thesis-six-motor"] {
+        let v = vehicle(name);
+        let weight = v.airframe.mass_kg * v.airframe.gravity_m_s2;
+        let i = v.airframe.inertia_kg_m2;
+        let demand = [
+            0.3 * weight,
+            weight,
+            1.0 * i[(0, 0)],
+            -0.5 * i[(1, 1)],
+            0.2 * i[(2, 2)],
+        ];
+        check_round_trip(name, &[Fx, Fz, Mx, My, Mz], &demand);
+        assert_eq!(
+            Allocator::vehicle_axes(&v.airframe),
+            vec![Fx, Fz, Mx, My, Mz]
+        );
+    }
+    assert_eq!(
+        Allocator::vehicle_axes(&vehicle("syma-x5c").airframe),
+        vec![Fz, Mx, My, Mz]
+    );
+}
+
+#[test]
+fn thesis_plus_layout_allocation_is_equation_4_6() {
+    // (4-6): W1^2 = U3/(4b) - U5/(2bl) -/+ U6/(4d) ... : the thrust column is 1/(4b) for every
+    // rotor, the roll column +-1/(2bl) on rotors 2 and 4, the pitch column on rotors 1 and 3.
+    let v = vehicle("thesis-quad");
+    let allocator = Allocator::new(
+        &v.airframe,
+        &[
+            WrenchAxis::Fz,
+            WrenchAxis::Mx,
+            WrenchAxis::My,
+            WrenchAxis::Mz,
+        ],
+    )
+    .unwrap();
+    let pinv = allocator.pseudo_inverse();
+    let r = &v.airframe.rotors[0];
+    let (b, d, l) = (
+        r.thrust_coefficient_n_s2,
+        r.drag_torque_coefficient_n_m_s2,
+        r.position_m.norm(),
+    );
+    for i in 0..4 {
+        assert!((pinv[(i, 0)] - 1.0 / (4.0 * b)).abs() < 1e-9 / b);
+        assert!((pinv[(i, 3)].abs() - 1.0 / (4.0 * d)).abs() < 1e-9 / d);
+    }
+    for (rotor, column) in [(0, 2), (2, 2), (1, 1), (3, 1)] {
+        assert!((pinv[(rotor, column)].abs() - 1.0 / (2.0 * b * l)).abs() < 1e-9 / (b * l));
+    }
+    assert!(pinv[(0, 1)].abs() < 1e-9 && pinv[(1, 2)].abs() < 1e-9);
+}
+
+#[test]
+fn saturated_allocation_gives_up_yaw_first() {
+    use WrenchAxis::*;
+    let v = vehicle("syma-x5c");
+    let allocator = Allocator::new(&v.airframe, &[Fz, Mx, My, Mz]).unwrap();
+    let weight = v.airframe.mass_kg * v.airframe.gravity_m_s2;
+    let i = v.airframe.inertia_kg_m2;
+    let demand = [1.3 * weight, 5.0 * i[(0, 0)], 0.0, 1e3 * i[(2, 2)]];
+    let allocation = allocator.allocate_prioritised(&demand);
+    assert!(allocation.saturated && !allocation.primary_saturated);
+    assert!(allocation.yaw_scale > 0.0 && allocation.yaw_scale < 1.0);
+    let got = allocator.wrench(&allocation.speeds_squared);
+    for k in 0..3 {
+        assert!(
+            (got[k] - demand[k]).abs() < 1e-9 * weight,
+            "axis {k}: {got:?} vs {demand:?}"
+        );
+    }
+    assert!((got[3] - allocation.yaw_scale * demand[3]).abs() < 1e-9 * demand[3].abs());
+    for (w2, rotor) in allocation.speeds_squared.iter().zip(&v.airframe.rotors) {
+        assert!(*w2 >= 0.0 && *w2 <= rotor.max_speed_rad_s.powi(2) * (1.0 + 1e-12));
+    }
+}
+
+#[test]
+fn voltages_are_the_steady_state_inverse() {
+    let v = vehicle("syma-x5c");
+    let motors: Vec<_> = (0..4)
+        .map(|i| multirotor::trim::motor_for_rotor(&v, i).unwrap())
+        .collect();
+    let speeds = [500.0, 800.0, 1000.0, 1e9];
+    let volts = speeds_to_voltages(&motors, &speeds);
+    for k in 0..3 {
+        assert!((motors[k].steady_speed(volts[k]) - speeds[k]).abs() < 1e-6 * speeds[k]);
+    }
+    assert_eq!(
+        volts[3], motors[3].parameters.max_voltage_v,
+        "clamped to max_voltage"
+    );
+    assert_eq!(speeds_to_voltages(&motors, &[-5.0])[0], 0.0);
+}
+
+fn cascaded(name: &str, gains: CascadedGains) -> ClosedLoop {
+    let v = vehicle(name);
+    let controller = CascadedController::new(&v.airframe, gains).unwrap();
+    ClosedLoop::new(
+        &v,
+        Box::new(controller),
+        hover_state(1.0),
+        SimulationConfig::default(),
+    )
+    .unwrap()
+}
+
+fn max_over(
+    log: &[multirotor::simulation::LogRecord],
+    f: impl Fn(&multirotor::simulation::LogRecord) -> f64,
+) -> f64 {
+    log.iter().map(f).fold(f64::NEG_INFINITY, f64::max)
+}
+
+#[test]
+fn cascaded_holds_hover() {
+    for name in ["syma-x5c", "six-motor"] {
+        let mut sim = cascaded(name, CascadedGains::default());
+        sim.run(5.0, |_| Reference::position(0.0, 0.0, 1.0, 0.0));
+        let drift = max_over(&sim.log, |r| {
+            (r.position_m[0].powi(2) + r.position_m[1].powi(2) + (r.position_m[2] - 1.0).powi(2))
+                .sqrt()
+        });
+        assert!(drift < 0.01, "{name}: hover drift {drift} m");
+    }
+}
+
+#[test]
+fn cascaded_one_metre_steps_settle_without_overshoot() {
+    for name in ["syma-x5c", "six-motor"] {
+        for axis in 0..3 {
+            let mut sim = cascaded(name, CascadedGains::default());
+            let mut target = [0.0, 0.0, 1.0];
+            target[axis] += 1.0;
+            sim.run(8.0, |_| {
+                Reference::position(target[0], target[1], target[2], 0.0)
+            });
+            let start = if axis == 2 { 1.0 } else { 0.0 };
+            let overshoot = max_over(&sim.log, |r| r.position_m[axis] - start) - 1.0;
+            let last = sim.log.last().unwrap();
+            let error = (last.position_m[axis] - target[axis]).abs();
+            assert!(
+                overshoot < 0.10,
+                "{name} axis {axis}: overshoot {overshoot} m"
+            );
+            assert!(error < 0.02, "{name} axis {axis}: final error {error} m");
+        }
+    }
+}
+
+#[test]
+fn cascaded_forward_step_respects_the_speed_limit() {
+    let gains = CascadedGains {
+        max_horizontal_speed_m_s: 4.0,
+        ..Default::default()
+    };
+    let mut sim = cascaded("syma-x5c", gains);
+    sim.run(20.0, |_| Reference::position(25.0, 0.0, 1.0, 0.0));
+    let top = max_over(&sim.log, |r| {
+        r.velocity_world_m_s[0].hypot(r.velocity_world_m_s[1])
+    });
+    assert!(
+        top <= 4.0 * 1.05 && top > 3.5,
+        "top speed {top} m/s with a 4 m/s limit"
+    );
+    let last = sim.log.last().unwrap();
+    assert!(
+        (last.position_m[0] - 25.0).abs() < 0.1,
+        "x = {}",
+        last.position_m[0]
+    );
+    let overshoot = max_over(&sim.log, |r| r.position_m[0]) - 25.0;
+    assert!(overshoot < 0.25, "overshoot {overshoot} m");
+}
+
+#[test]
+fn cascaded_hundred_metre_step_at_fifteen_metres_per_second_is_stable() {
+    for name in ["syma-x5c", "six-motor"] {
+        let gains = CascadedGains {
+            max_horizontal_speed_m_s: 15.0,
+            ..Default::default()
+        };
+        let mut sim = cascaded(name, gains);
+        sim.run(40.0, |_| Reference::position(100.0, 0.0, 5.0, 0.0));
+        let last = sim.log.last().unwrap();
+        let overshoot = max_over(&sim.log, |r| r.position_m[0]) - 100.0;
+        let lowest = sim
+            .log
+            .iter()
+            .map(|r| r.position_m[2])
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            (last.position_m[0] - 100.0).abs() < 0.1,
+            "{name}: x = {}",
+            last.position_m[0]
+        );
+        assert!(overshoot < 1.0, "{name}: overshoot {overshoot} m");
+        assert!(lowest > 0.5, "{name}: dipped to {lowest} m");
+        let top = max_over(&sim.log, |r| r.velocity_world_m_s[0]);
+        assert!(top <= 15.0 * 1.05, "{name}: {top} m/s");
+    }
+}
+
+#[test]
+fn integrators_do_not_wind_up_when_saturated() {
+    // The plant is 50 % heavier than the controller believes and its rotors are limited to
+    // 1.15 times the nominal hover speed, so a 5 m climb saturates the thrust for seconds.
+    let mut v = vehicle("syma-x5c");
+    let controller = CascadedController::new(&v.airframe, CascadedGains::default()).unwrap();
+    v.airframe.mass_kg *= 1.5;
+    let heavy_hover = multirotor::trim::hover(&v).unwrap().rotor_speeds_rad_s[0];
+    for rotor in &mut v.airframe.rotors {
+        rotor.max_speed_rad_s = 1.12 * heavy_hover;
+    }
+    let mut sim = ClosedLoop::new(
+        &v,
+        Box::new(controller),
+        hover_state(1.0),
+        SimulationConfig::default(),
+    )
+    .unwrap();
+    sim.run(25.0, |_| Reference::position(0.0, 0.0, 6.0, 0.0));
+    let overshoot = max_over(&sim.log, |r| r.position_m[2]) - 6.0;
+    let last = sim.log.last().unwrap();
+    assert!(overshoot < 0.3, "overshoot after saturation {overshoot} m");
+    assert!(
+        (last.position_m[2] - 6.0).abs() < 0.05,
+        "z = {}",
+        last.position_m[2]
+    );
+}
+
+#[test]
+fn six_motor_flies_forward_level_while_the_quad_tilts() {
+    let gains = CascadedGains {
+        max_horizontal_speed_m_s: 6.0,
+        ..Default::default()
+    };
+    let mut six = cascaded("six-motor", gains.clone());
+    let mut quad = cascaded("syma-x5c", gains);
+    for sim in [&mut six, &mut quad] {
+        sim.run(10.0, |_| Reference::position(30.0, 0.0, 1.0, 0.0));
+    }
+    // Acceleration and cruise: until 20 m (the braking starts later).
+    let pitch_before_braking = |sim: &ClosedLoop| {
+        sim.log
+            .iter()
+            .take_while(|r| r.position_m[0] < 20.0)
+            .map(|r| r.euler_rad[1].abs())
+            .fold(0.0, f64::max)
+    };
+    let six_pitch = pitch_before_braking(&six);
+    let quad_pitch = pitch_before_braking(&quad);
+    assert!(
+        six_pitch < 3f64.to_radians(),
+        "six-motor pitch {} deg",
+        six_pitch.to_degrees()
+    );
+    assert!(
+        quad_pitch > 10f64.to_radians(),
+        "quad pitch {} deg",
+        quad_pitch.to_degrees()
+    );
+    assert!(six.log.iter().any(|r| r.position_m[0] > 20.0));
+}
+
+#[test]
+fn cascaded_tracks_a_yaw_reference() {
+    let mut sim = cascaded("syma-x5c", CascadedGains::default());
+    sim.run(6.0, |_| Reference::position(0.0, 0.0, 1.0, 2.5));
+    let last = sim.log.last().unwrap();
+    assert!(
+        (last.euler_rad[2] - 2.5).abs() < 0.01,
+        "yaw {}",
+        last.euler_rad[2]
+    );
+}
+
+#[test]
+fn controller_state_round_trip_is_bit_for_bit() {
+    let v = vehicle("six-motor");
+    let mut original = CascadedController::new(&v.airframe, CascadedGains::default()).unwrap();
+    let mut sim = ClosedLoop::new(
+        &v,
+        Box::new(CascadedController::new(&v.airframe, CascadedGains::default()).unwrap()),
+        hover_state(1.0),
+        SimulationConfig {
+            actuation: Actuation::DcMotors,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let reference = Reference::position(3.0, -2.0, 2.0, 0.7);
+    // Drive `original` along the closed loop's states so that its integrators are non-zero.
+    let mut states = Vec::new();
+    for _ in 0..1500 {
+        states.push(sim.plant.state);
+        sim.step(&reference);
+    }
+    for s in &states[..1000] {
+        original.update(1e-3, s, &reference);
+    }
+    let saved = original.state();
+    assert!(saved.iter().any(|x| *x != 0.0));
+    let mut restored = CascadedController::new(&v.airframe, CascadedGains::default()).unwrap();
+    restored.set_state(&saved).unwrap();
+    for s in &states[1000..] {
+        let a = original.update(1e-3, s, &reference);
+        let b = restored.update(1e-3, s, &reference);
+        assert_eq!(
+            a.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+            b.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+        );
+    }
+    assert_eq!(original.state(), restored.state());
+    assert!(restored.set_state(&saved[..3]).is_err());
+    assert!(restored.set_state(&[f64::NAN; 9]).is_err());
+
+    // The PD laws are memoryless: empty state, outputs depend on the state only.
+    let quad = vehicle("thesis-quad");
+    let mut pd = ThesisQuadController::new(&quad.airframe, ThesisQuadGains::thesis()).unwrap();
+    assert!(pd.state().is_empty());
+    pd.set_state(&[]).unwrap();
+    assert!(pd.set_state(&[1.0]).is_err());
+}
+
+#[test]
+fn invalid_gains_are_named() {
+    let quad = vehicle("thesis-quad");
+    let mut gains = ThesisQuadGains::thesis();
+    gains.roll.kp = -1.0;
+    let error = ThesisQuadController::new(&quad.airframe, gains)
+        .unwrap_err()
+        .to_string();
+    assert!(error.contains("roll.kp"), "{error}");
+    let mut gains = ThesisQuadGains::thesis();
+    gains.altitude.kd = f64::NAN;
+    let error = ThesisQuadController::new(&quad.airframe, gains)
+        .unwrap_err()
+        .to_string();
+    assert!(error.contains("altitude.kd"), "{error}");
+
+    let six = vehicle("thesis-six-motor");
+    let mut gains = ThesisSixMotorGains::thesis();
+    gains.x.kd = 0.0;
+    let error = ThesisSixMotorController::new(&six.airframe, gains)
+        .unwrap_err()
+        .to_string();
+    assert!(error.contains("x.kd"), "{error}");
+    // The six-motor law needs pushers.
+    assert!(ThesisSixMotorController::new(&quad.airframe, ThesisSixMotorGains::thesis()).is_err());
+
+    let mut gains = CascadedGains::default();
+    gains.rate_kp[1] = f64::INFINITY;
+    let error = CascadedController::new(&quad.airframe, gains)
+        .unwrap_err()
+        .to_string();
+    assert!(error.contains("rate_kp[y]"), "{error}");
+    let gains = CascadedGains {
+        max_horizontal_speed_m_s: 0.0,
+        ..Default::default()
+    };
+    let error = CascadedController::new(&quad.airframe, gains)
+        .unwrap_err()
+        .to_string();
+    assert!(error.contains("max_horizontal_speed_m_s"), "{error}");
+}
+
+#[test]
+fn pd_design_is_closed_form() {
+    // zeta = 0.9: first 95 % crossing at wn t = 4.0144 (Kp = wn^2, Kd = 2 zeta wn).
+    let gains = PdGains::from_reach_time(1.0, 0.9);
+    let (wn, zeta) = gains.natural_frequency_and_damping();
+    assert!((wn - 4.01435).abs() < 1e-3, "wn {wn}");
+    assert!((zeta - 0.9).abs() < 1e-12);
+    assert!((multirotor::control::thesis::second_order_step(0.9, wn) - 0.95).abs() < 1e-9);
+    assert!((multirotor::control::thesis::first_crossing(1.0, 0.95) - 4.74387).abs() < 1e-4);
+}
+
+#[test]
+fn wrap_angle_is_in_range() {
+    for a in [-10.0, -3.2, -1.0, 0.0, 3.0, 3.2, 7.0, 100.0] {
+        let w = wrap_angle(a);
+        assert!(w > -std::f64::consts::PI && w <= std::f64::consts::PI);
+        assert!(
+            ((a - w) / (2.0 * std::f64::consts::PI)).fract().abs() < 1e-9
+                || ((a - w) / (2.0 * std::f64::consts::PI)).fract().abs() > 1.0 - 1e-9
+        );
+    }
+}
