@@ -8,6 +8,7 @@
 pub mod aero;
 pub mod airframe;
 pub mod battery;
+pub mod calibration;
 pub mod control;
 pub mod dynamics;
 pub mod effects;
@@ -15,6 +16,7 @@ pub mod error;
 pub mod imu;
 pub mod motor;
 pub mod preset;
+pub mod reproduction;
 pub mod simulation;
 pub mod trim;
 

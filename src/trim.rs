@@ -46,10 +46,10 @@ pub fn motor_for_rotor(vehicle: &Vehicle, index: usize) -> Result<DcMotor, Model
             drag_torque_coefficient_n_m_s2: rotor.drag_torque_coefficient_n_m_s2,
             propeller_inertia_kg_m2: rotor.rotor_inertia_kg_m2,
             diameter_m: rotor.diameter_m,
-            advance_ratio: effects
-                .advance_ratio
-                .enabled
-                .then_some((effects.advance_ratio.ct_ratio_linear, effects.advance_ratio.ct_ratio_quadratic)),
+            advance_ratio: effects.advance_ratio.enabled.then_some((
+                effects.advance_ratio.ct_ratio_linear,
+                effects.advance_ratio.ct_ratio_quadratic,
+            )),
         },
     )
 }
@@ -61,7 +61,10 @@ pub fn hover(vehicle: &Vehicle) -> Result<HoverTrim, ModelError> {
         .filter(|&i| airframe.rotors[i].axis.z.abs() > 1e-9)
         .collect();
     let full = airframe.motion_matrix();
-    let columns: Vec<_> = lifting.iter().map(|&i| full.column(i).into_owned()).collect();
+    let columns: Vec<_> = lifting
+        .iter()
+        .map(|&i| full.column(i).into_owned())
+        .collect();
     let lifting_matrix = DMatrix::from_columns(&columns);
     let weight = airframe.mass_kg * airframe.gravity_m_s2;
     let target = DVector::from_vec(vec![0.0, 0.0, weight, 0.0, 0.0, 0.0]);
@@ -84,7 +87,10 @@ pub fn hover(vehicle: &Vehicle) -> Result<HoverTrim, ModelError> {
             return Err(ModelError::out_of_range(
                 format!("rotor[{}] hover speed (rad/s)", i + 1),
                 rotor_speeds[i],
-                format!("<= max_speed_rad_s = {}", airframe.rotors[i].max_speed_rad_s),
+                format!(
+                    "<= max_speed_rad_s = {}",
+                    airframe.rotors[i].max_speed_rad_s
+                ),
             ));
         }
     }
@@ -92,7 +98,11 @@ pub fn hover(vehicle: &Vehicle) -> Result<HoverTrim, ModelError> {
     let mut currents = Vec::new();
     for (i, &speed) in rotor_speeds.iter().enumerate() {
         let motor = motor_for_rotor(vehicle, i)?;
-        voltages.push(if speed > 0.0 { motor.steady_voltage(speed) } else { 0.0 });
+        voltages.push(if speed > 0.0 {
+            motor.steady_voltage(speed)
+        } else {
+            0.0
+        });
         currents.push(motor.steady_current(speed));
     }
     let electrical_power: Vec<f64> = voltages.iter().zip(&currents).map(|(v, i)| v * i).collect();

@@ -162,6 +162,8 @@ pub struct Instance {
     terminate_requested: bool,
     last_step_status: Status,
     init_dirty: bool,
+    /// Inputs were set in Step Mode since the outputs were last computed.
+    outputs_dirty: bool,
     instance_name: String,
     resource_location: Option<String>,
     resource_dir: Option<PathBuf>,
@@ -326,6 +328,7 @@ impl Instance {
             terminate_requested: false,
             last_step_status: Status::Ok,
             init_dirty: true,
+            outputs_dirty: false,
             instance_name: instance_name.to_string(),
             resource_location: resource_location.map(str::to_string),
             resource_dir,
@@ -503,6 +506,12 @@ impl Instance {
                 Err(e) => return Err(self.fail(func, e)),
             }
         }
+        if self.outputs_dirty && self.state == State::StepComplete {
+            match self.call_model(func, |m, v, l| m.evaluate_outputs(v, l))? {
+                Ok(()) => self.outputs_dirty = false,
+                Err(e) => return Err(self.fail(func, e)),
+            }
+        }
         Ok(())
     }
 
@@ -614,6 +623,7 @@ impl Instance {
                 self.state = State::StepComplete;
                 self.last_successful_time = self.time;
                 self.init_dirty = false;
+                self.outputs_dirty = false;
                 Status::Ok
             }
         }
@@ -660,6 +670,7 @@ impl Instance {
             Ok(Ok(m)) => {
                 self.model = m;
                 self.values = Values::from_start(self.def.clone());
+                self.outputs_dirty = false;
                 self.state = State::Instantiated;
                 self.time = 0.0;
                 self.start_time = 0.0;
@@ -789,9 +800,13 @@ impl Instance {
         }
         for (&vr, &x) in vrs.iter().zip(vals) {
             apply(&mut self.values, vr, x);
+            self.values.mark_host_set(t, vr);
         }
         if self.state == State::InitializationMode {
             self.init_dirty = true;
+        }
+        if self.state == State::StepComplete {
+            self.outputs_dirty = true;
         }
         if self.logger.calls_enabled() {
             let list: Vec<String> = vals[..vrs.len()].iter().map(|v| v.to_string()).collect();
@@ -904,6 +919,7 @@ impl Instance {
         }
         self.time = tc;
         self.sync_time();
+        self.outputs_dirty = false;
         let out = match self.call_model(F, |m, v, l| m.do_step(tc, h, v, l)) {
             Ok(o) => o,
             Err(s) => return s,
@@ -1093,6 +1109,9 @@ impl Instance {
         self.terminate_requested = s.terminate_requested;
         self.last_step_status = s.last_step_status;
         self.init_dirty = s.init_dirty;
+        // The restored outputs belong to the restored inputs; re-evaluating them on the next
+        // get is harmless (the evaluation is a pure function of state and inputs).
+        self.outputs_dirty = true;
         Status::Ok
     }
 

@@ -115,6 +115,14 @@ pub trait FmuModel: Sized + Send + 'static {
     fn evaluate_initial(&mut self, _values: &mut Values, _log: &Logger) -> Result<(), String> {
         Ok(())
     }
+    /// In Step Mode, called before fmi2GetXXX when inputs were set since the last step or
+    /// evaluation: recompute the outputs that depend directly on inputs (declared with
+    /// `depends_on`), so that a master can propagate direct feedthrough within a
+    /// communication point. Must not advance time or change the model's state. Default:
+    /// nothing (outputs keep the values of the last step).
+    fn evaluate_outputs(&mut self, _values: &mut Values, _log: &Logger) -> Result<(), String> {
+        Ok(())
+    }
     /// fmi2ExitInitializationMode: read/validate parameters and inputs, set up internal
     /// state, compute outputs. An `Err` is reported as fmi2Error naming the message.
     fn exit_initialization(&mut self, values: &mut Values, log: &Logger) -> Result<(), String>;
@@ -144,6 +152,7 @@ pub(crate) trait DynModel: Send {
     fn enter_initialization(&mut self, v: &mut Values, l: &Logger) -> Result<(), String>;
     fn evaluate_initial(&mut self, v: &mut Values, l: &Logger) -> Result<(), String>;
     fn exit_initialization(&mut self, v: &mut Values, l: &Logger) -> Result<(), String>;
+    fn evaluate_outputs(&mut self, v: &mut Values, l: &Logger) -> Result<(), String>;
     fn do_step(&mut self, t: f64, h: f64, v: &mut Values, l: &Logger) -> StepOutcome;
     fn terminate(&mut self, v: &mut Values, l: &Logger) -> Result<(), String>;
     fn serialize_state(&self, out: &mut Vec<u8>);
@@ -159,6 +168,9 @@ impl<M: FmuModel> DynModel for M {
     }
     fn exit_initialization(&mut self, v: &mut Values, l: &Logger) -> Result<(), String> {
         FmuModel::exit_initialization(self, v, l)
+    }
+    fn evaluate_outputs(&mut self, v: &mut Values, l: &Logger) -> Result<(), String> {
+        FmuModel::evaluate_outputs(self, v, l)
     }
     #[inline]
     fn do_step(&mut self, t: f64, h: f64, v: &mut Values, l: &Logger) -> StepOutcome {

@@ -44,6 +44,10 @@ pub struct Values {
     pub(crate) ints: Vec<i32>,
     pub(crate) bools: Vec<bool>,
     pub(crate) strings: Vec<String>,
+    /// For each base type (Real, Integer, Boolean, String) and value reference: whether the
+    /// host has set the variable with fmi2SetXXX since instantiation (or reset). Models use
+    /// it to tell a host's value from a start value (e.g. to let a preset supply defaults).
+    pub(crate) host_set: [Vec<bool>; 4],
 }
 
 impl PartialEq for Values {
@@ -58,6 +62,7 @@ impl PartialEq for Values {
             && self.ints == o.ints
             && self.bools == o.bools
             && self.strings == o.strings
+            && self.host_set == o.host_set
     }
 }
 
@@ -68,6 +73,12 @@ impl Values {
             ints: vec![0; def.count(VarType::Integer)],
             bools: vec![false; def.count(VarType::Boolean)],
             strings: vec![String::new(); def.count(VarType::String)],
+            host_set: [
+                vec![false; def.count(VarType::Real)],
+                vec![false; def.count(VarType::Integer)],
+                vec![false; def.count(VarType::Boolean)],
+                vec![false; def.count(VarType::String)],
+            ],
             def,
         };
         let def = v.def.clone();
@@ -122,6 +133,27 @@ impl Values {
     }
 
     /// All Real values, indexed by value reference (e.g. to copy a block of rotor inputs).
+    /// Whether the host has set this variable (fmi2SetReal) since instantiation or reset.
+    pub fn was_set_real(&self, h: RealRef) -> bool {
+        self.host_set[0][h.0 as usize]
+    }
+    /// Whether the host has set this variable (fmi2SetInteger).
+    pub fn was_set_int(&self, h: IntRef) -> bool {
+        self.host_set[1][h.0 as usize]
+    }
+    /// Whether the host has set this variable (fmi2SetBoolean).
+    pub fn was_set_bool(&self, h: BoolRef) -> bool {
+        self.host_set[2][h.0 as usize]
+    }
+    /// Whether the host has set this variable (fmi2SetString).
+    pub fn was_set_str(&self, h: StrRef) -> bool {
+        self.host_set[3][h.0 as usize]
+    }
+
+    pub(crate) fn mark_host_set(&mut self, t: VarType, vr: u32) {
+        self.host_set[crate::description::type_slot(t)][vr as usize] = true;
+    }
+
     pub fn reals(&self) -> &[f64] {
         &self.reals
     }
@@ -165,6 +197,11 @@ impl Values {
         for x in &self.strings {
             w.str(x);
         }
+        for flags in &self.host_set {
+            for x in flags {
+                w.bool(*x);
+            }
+        }
     }
 
     /// Reads values written by [`Values::write`], checking counts against the definition.
@@ -193,6 +230,11 @@ impl Values {
         count(r, self.strings.len(), "String")?;
         for x in self.strings.iter_mut() {
             *x = r.string()?;
+        }
+        for flags in self.host_set.iter_mut() {
+            for x in flags.iter_mut() {
+                *x = r.bool()?;
+            }
         }
         Ok(())
     }
@@ -323,6 +365,15 @@ impl<'a> StateReader<'a> {
         }
         Ok(())
     }
+    /// A length-prefixed f64 sequence of any length (as [`StateWriter::f64s`] writes it).
+    pub fn f64s_vec(&mut self) -> Result<Vec<f64>, String> {
+        let n = self.u32()? as usize;
+        if n.saturating_mul(8) > self.remaining() {
+            return Err(format!("state truncated: {n} numbers announced, {} bytes left", self.remaining()));
+        }
+        (0..n).map(|_| self.f64()).collect()
+    }
+
     pub fn string(&mut self) -> Result<String, String> {
         let n = self.u32()? as usize;
         let b = self.bytes(n)?;

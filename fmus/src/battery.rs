@@ -1,0 +1,270 @@
+//! `Battery` FMU: a LiPo pack with open-circuit voltage as a function of state of charge and
+//! an internal resistance.
+//!
+//! Inputs `current_1`..`current_6` (A, one per motor; unconnected ones stay 0) are summed
+//! inside the FMU, so plain SSP connections wire any of our systems. The terminal voltage at
+//! the end of a step is `OCV(soc) - R_int * i` with the current held during that step: the
+//! voltage does not depend on the present inputs directly, which breaks the algebraic loop
+//! battery -> motor -> battery in a co-simulation (the sag lags by one communication step).
+//! When the charge is used up the state of charge stays at 0, a warning is logged and the
+//! voltage follows the empty-cell curve.
+
+use crate::resources;
+use fmi_export::{
+    Capabilities, DefaultExperiment, FmuModel, InstantiateContext, IntRef, LogCategory, Logger,
+    ModelInfo, RealRef, StateReader, StateWriter, StepOutcome, StrRef, Values, Variable,
+};
+use multirotor::battery::Battery as BatteryModel;
+use multirotor::Preset;
+
+const DEFAULT_PRESET: &str = "syma-x5c";
+pub const CURRENT_INPUTS: usize = 6;
+
+pub struct Battery {
+    preset: StrRef,
+    capacity: RealRef,
+    internal_resistance: RealRef,
+    cells: IntRef,
+    initial_state_of_charge: RealRef,
+    currents: Vec<RealRef>,
+    voltage: RealRef,
+    state_of_charge: RealRef,
+    total_current: RealRef,
+    energy_drawn: RealRef,
+    resource_dir: Option<std::path::PathBuf>,
+    battery: Option<BatteryModel>,
+    soc: f64,
+    /// Current held during the last step (A): the voltage sag uses it.
+    held_current_a: f64,
+    energy_j: f64,
+    empty_reported: bool,
+}
+
+impl Battery {
+    fn total_input_current(&self, values: &Values) -> f64 {
+        self.currents.iter().map(|h| values.real(*h)).sum()
+    }
+
+    fn write_outputs(&self, values: &mut Values) {
+        let Some(battery) = &self.battery else { return };
+        values.set_real(
+            self.voltage,
+            battery.terminal_voltage(self.soc, self.held_current_a),
+        );
+        values.set_real(self.state_of_charge, self.soc);
+        values.set_real(self.total_current, self.total_input_current(values));
+        values.set_real(self.energy_drawn, self.energy_j);
+    }
+}
+
+impl FmuModel for Battery {
+    fn info() -> ModelInfo {
+        let mut info = ModelInfo::new("Battery", "Battery");
+        info.description = "LiPo battery: open-circuit voltage from state of charge, internal resistance, capacity; sums up to six motor currents".into();
+        info.author = "multirotor-fmu developers".into();
+        info.version = env!("CARGO_PKG_VERSION").into();
+        info.license = Some("MIT OR Apache-2.0".into());
+        info.capabilities = Capabilities {
+            can_handle_variable_communication_step_size: true,
+            can_get_and_set_fmu_state: true,
+            can_serialize_fmu_state: true,
+            ..Capabilities::default()
+        };
+        info.log_categories = vec![LogCategory::new("logModel", "Model events: battery empty")];
+        info.default_experiment = Some(DefaultExperiment {
+            start_time: Some(0.0),
+            stop_time: Some(60.0),
+            step_size: Some(1e-3),
+            ..Default::default()
+        });
+        info
+    }
+
+    fn variables() -> Result<Vec<Variable>, String> {
+        let default = Preset::shipped(DEFAULT_PRESET).map_err(|e| e.to_string())?;
+        let b = &default.battery;
+        let none: [&str; 0] = [];
+        let mut variables = vec![
+            Variable::parameter("preset", 0.0)
+                .start_str(DEFAULT_PRESET)
+                .description("Preset whose battery gives the defaults (a name from resources/presets/ or a path); its open-circuit voltage table is used"),
+            Variable::parameter("capacity", b.capacity_ah).unit("A.h").min(0.0).description("Rated capacity"),
+            Variable::parameter("internal_resistance", b.internal_resistance_ohm).unit("Ohm").min(0.0).description("Internal resistance of the pack"),
+            Variable::parameter("cells", 0.0).start_int(b.cells as i32).min(1.0).description("Cells in series"),
+            Variable::parameter("initial_state_of_charge", b.initial_state_of_charge).unit("1").range(0.0, 1.0).description("State of charge at the start"),
+        ];
+        for i in 1..=CURRENT_INPUTS {
+            variables.push(
+                Variable::input(format!("current_{i}"), 0.0)
+                    .unit("A")
+                    .description(format!("Current drawn by motor {i} (0 when unconnected)")),
+            );
+        }
+        variables.push(Variable::output("voltage").unit("V").description("Terminal voltage OCV(soc) - R_int i, with the current held during the last step").depends_on(&none));
+        variables.push(
+            Variable::output("state_of_charge")
+                .unit("1")
+                .description("Remaining charge over capacity")
+                .depends_on(&none),
+        );
+        let inputs: Vec<String> = (1..=CURRENT_INPUTS)
+            .map(|i| format!("current_{i}"))
+            .collect();
+        variables.push(
+            Variable::output("total_current")
+                .unit("A")
+                .description("Sum of the current inputs")
+                .depends_on(&inputs),
+        );
+        variables.push(
+            Variable::output("energy_drawn")
+                .unit("J")
+                .description("Energy delivered at the terminals since the start")
+                .depends_on(&none),
+        );
+        Ok(variables)
+    }
+
+    fn new(ctx: &InstantiateContext) -> Result<Self, String> {
+        Ok(Battery {
+            preset: ctx.str("preset")?,
+            capacity: ctx.real("capacity")?,
+            internal_resistance: ctx.real("internal_resistance")?,
+            cells: ctx.int("cells")?,
+            initial_state_of_charge: ctx.real("initial_state_of_charge")?,
+            currents: (1..=CURRENT_INPUTS)
+                .map(|i| ctx.real(&format!("current_{i}")))
+                .collect::<Result<_, _>>()?,
+            voltage: ctx.real("voltage")?,
+            state_of_charge: ctx.real("state_of_charge")?,
+            total_current: ctx.real("total_current")?,
+            energy_drawn: ctx.real("energy_drawn")?,
+            resource_dir: ctx.resource_dir.map(|p| p.to_path_buf()),
+            battery: None,
+            soc: 1.0,
+            held_current_a: 0.0,
+            energy_j: 0.0,
+            empty_reported: false,
+        })
+    }
+
+    fn exit_initialization(&mut self, values: &mut Values, _log: &Logger) -> Result<(), String> {
+        let name = values.str(self.preset).to_string();
+        let mut parameters = resources::load_preset(&name, self.resource_dir.as_deref())?.battery;
+        let mut real = |handle: RealRef, field: &mut f64| {
+            if values.was_set_real(handle) {
+                *field = values.real(handle);
+            } else {
+                values.set_real(handle, *field);
+            }
+        };
+        real(self.capacity, &mut parameters.capacity_ah);
+        real(
+            self.internal_resistance,
+            &mut parameters.internal_resistance_ohm,
+        );
+        real(
+            self.initial_state_of_charge,
+            &mut parameters.initial_state_of_charge,
+        );
+        if values.was_set_int(self.cells) {
+            let cells = values.int(self.cells);
+            if cells < 1 {
+                return Err(format!(
+                    "parameter `cells` = {cells} is out of range: allowed >= 1"
+                ));
+            }
+            parameters.cells = cells as u32;
+        } else {
+            values.set_int(self.cells, parameters.cells as i32);
+        }
+        let battery = BatteryModel::new(parameters)
+            .map_err(|e| format!("{e} (preset {name:?} with the parameters set by the host)"))?;
+        self.soc = battery.parameters.initial_state_of_charge;
+        self.held_current_a = self.total_input_current(values);
+        self.energy_j = 0.0;
+        self.empty_reported = false;
+        self.battery = Some(battery);
+        self.write_outputs(values);
+        Ok(())
+    }
+
+    fn evaluate_outputs(&mut self, values: &mut Values, _log: &Logger) -> Result<(), String> {
+        self.write_outputs(values);
+        Ok(())
+    }
+
+    fn do_step(&mut self, t: f64, h: f64, values: &mut Values, log: &Logger) -> StepOutcome {
+        let Some(battery) = &self.battery else {
+            return StepOutcome::Error("doStep before initialisation".into());
+        };
+        let current = self.total_input_current(values);
+        let terminal = battery.terminal_voltage(self.soc, current);
+        self.energy_j += terminal * current * h;
+        self.soc = battery.step(self.soc, current, h);
+        self.held_current_a = current;
+        if self.soc == 0.0 && current > 0.0 && !self.empty_reported {
+            log.warning(format_args!("battery empty at t = {} s: state of charge held at 0, the voltage follows the empty-cell curve", t + h));
+            self.empty_reported = true;
+        }
+        self.write_outputs(values);
+        StepOutcome::Ok
+    }
+
+    fn serialize_state(&self, out: &mut Vec<u8>) {
+        let mut writer = StateWriter::new(out);
+        writer.bool(self.battery.is_some());
+        if let Some(battery) = &self.battery {
+            let p = &battery.parameters;
+            writer.f64s(&[
+                p.capacity_ah,
+                p.internal_resistance_ohm,
+                p.initial_state_of_charge,
+            ]);
+            writer.u32(p.cells);
+            writer.f64s(&p.ocv_soc);
+            writer.f64s(&p.ocv_per_cell_v);
+        }
+        writer.f64s(&[self.soc, self.held_current_a, self.energy_j]);
+        writer.bool(self.empty_reported);
+    }
+
+    fn deserialize_state(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let mut reader = StateReader::new(bytes);
+        let battery = if reader.bool()? {
+            let mut numbers = [0.0; 3];
+            reader.f64s_into(&mut numbers)?;
+            let cells = reader.u32()?;
+            let ocv_soc = reader.f64s_vec()?;
+            let ocv_per_cell_v = reader.f64s_vec()?;
+            let parameters = multirotor::battery::BatteryParameters {
+                capacity_ah: numbers[0],
+                internal_resistance_ohm: numbers[1],
+                initial_state_of_charge: numbers[2],
+                cells,
+                ocv_soc,
+                ocv_per_cell_v,
+            };
+            Some(
+                BatteryModel::new(parameters)
+                    .map_err(|e| format!("the saved battery configuration is invalid: {e}"))?,
+            )
+        } else {
+            None
+        };
+        let mut a = [0.0; 3];
+        reader.f64s_into(&mut a)?;
+        let empty_reported = reader.bool()?;
+        reader.finish()?;
+        if !a.iter().all(|x| x.is_finite()) || !(0.0..=1.0).contains(&a[0]) {
+            return Err(
+                "the saved battery state is not finite or its state of charge is outside [0, 1]"
+                    .into(),
+            );
+        }
+        self.battery = battery;
+        (self.soc, self.held_current_a, self.energy_j) = (a[0], a[1], a[2]);
+        self.empty_reported = empty_reported;
+        Ok(())
+    }
+}

@@ -1,0 +1,20 @@
+//! The project's FMI 2.0 co-simulation models on the generic `fmi-export` layer. Each model
+//! is a small file that states its variables once; this crate builds one shared library that
+//! holds all of them (fmi2Instantiate picks the model by GUID).
+
+pub mod battery;
+pub mod motor;
+pub mod parameters;
+pub mod plant;
+pub mod resources;
+
+pub use battery::Battery;
+pub use motor::Motor;
+pub use plant::{Plant, QuadrotorAirframe, SixMotorAirframe};
+
+/// The quadrotor plant FMU.
+pub type Quadrotor = Plant<QuadrotorAirframe>;
+/// The six-motor plant FMU.
+pub type SixMotor = Plant<SixMotorAirframe>;
+
+fmi_export::export_fmus!(Quadrotor, SixMotor, Motor, Battery);

@@ -1,0 +1,494 @@
+//! `Motor` FMU: one DC motor with gearbox and propeller (thesis (2-47)-(2-66)).
+//!
+//! Inputs: commanded terminal voltage, the battery's supply voltage (the terminal voltage is
+//! clamped to it) and the axial airspeed of the propeller. Outputs: rotor speed, current,
+//! shaft torque, thrust and electrical power. The rotor speed (and with `inductance > 0` the
+//! current) is a state; with `inductance = 0` the current follows the voltage at once, so
+//! `current` and `electrical_power` depend directly on the voltage inputs.
+
+use crate::resources;
+use fmi_export::{
+    Capabilities, DefaultExperiment, FmuModel, InstantiateContext, LogCategory, Logger, ModelInfo,
+    RealRef, StateReader, StateWriter, StepOutcome, StrRef, Values, Variable,
+};
+use multirotor::motor::{DcMotor, MotorParameters, MotorState, PropellerLoad};
+use multirotor::Preset;
+
+const DEFAULT_PRESET: &str = "syma-x5c";
+
+/// Motor parameters: (name, unit, description, read from the preset's motor, write).
+type MotorField = (
+    &'static str,
+    &'static str,
+    &'static str,
+    fn(&MotorParameters) -> f64,
+    fn(&mut MotorParameters, f64),
+);
+
+const MOTOR_FIELDS: [MotorField; 8] = [
+    (
+        "resistance",
+        "Ohm",
+        "R: armature resistance",
+        |m| m.resistance_ohm,
+        |m, v| m.resistance_ohm = v,
+    ),
+    (
+        "inductance",
+        "H",
+        "L: armature inductance (0: current algebraic, the thesis's model)",
+        |m| m.inductance_h,
+        |m, v| m.inductance_h = v,
+    ),
+    (
+        "back_emf_constant",
+        "V.s/rad",
+        "K_E: back-EMF constant",
+        |m| m.back_emf_constant_v_s_rad,
+        |m, v| m.back_emf_constant_v_s_rad = v,
+    ),
+    (
+        "torque_constant",
+        "N.m/A",
+        "K_M: torque constant",
+        |m| m.torque_constant_n_m_a,
+        |m, v| m.torque_constant_n_m_a = v,
+    ),
+    (
+        "motor_inertia",
+        "kg.m2",
+        "J_M: motor rotor inertia",
+        |m| m.motor_inertia_kg_m2,
+        |m, v| m.motor_inertia_kg_m2 = v,
+    ),
+    (
+        "gear_ratio",
+        "1",
+        "N = motor speed / propeller speed",
+        |m| m.gear_ratio,
+        |m, v| m.gear_ratio = v,
+    ),
+    (
+        "gearbox_efficiency",
+        "1",
+        "eta: gearbox efficiency (0, 1]",
+        |m| m.gearbox_efficiency,
+        |m, v| m.gearbox_efficiency = v,
+    ),
+    (
+        "max_voltage",
+        "V",
+        "Largest terminal voltage the driver applies",
+        |m| m.max_voltage_v,
+        |m, v| m.max_voltage_v = v,
+    ),
+];
+
+/// Propeller parameters: (name, unit, description).
+const PROPELLER_FIELDS: [(&str, &str, &str); 4] = [
+    ("thrust_coefficient", "N.s2", "b: thrust = b W^2 (static)"),
+    (
+        "drag_torque_coefficient",
+        "N.m.s2",
+        "d: propeller torque = d W^2",
+    ),
+    ("propeller_inertia", "kg.m2", "J_P: propeller inertia"),
+    (
+        "propeller_diameter",
+        "m",
+        "Propeller diameter (advance ratio)",
+    ),
+];
+
+fn propeller_values(preset: &Preset) -> [f64; 4] {
+    let p = &preset.propeller;
+    [
+        p.thrust_coefficient_n_s2,
+        p.drag_torque_coefficient_n_m_s2,
+        p.rotor_inertia_kg_m2,
+        p.diameter_m,
+    ]
+}
+
+pub struct Motor {
+    preset: StrRef,
+    motor_fields: Vec<RealRef>,
+    propeller_fields: Vec<RealRef>,
+    advance_ratio_enabled: fmi_export::BoolRef,
+    advance_ratio: [RealRef; 2],
+    rotor_speed_start: RealRef,
+    voltage: RealRef,
+    supply_voltage: RealRef,
+    axial_airspeed: RealRef,
+    outputs: [RealRef; 5],
+    resource_dir: Option<std::path::PathBuf>,
+    motor: Option<DcMotor>,
+    state: MotorState,
+    substeps_per_ms: usize,
+}
+
+impl Motor {
+    fn configure(&self, values: &mut Values) -> Result<DcMotor, String> {
+        let name = values.str(self.preset).to_string();
+        let preset = resources::load_preset(&name, self.resource_dir.as_deref())?;
+        let mut parameters = preset.motor.clone();
+        for ((_, _, _, get, set), handle) in MOTOR_FIELDS.iter().zip(&self.motor_fields) {
+            if values.was_set_real(*handle) {
+                set(&mut parameters, values.real(*handle));
+            } else {
+                values.set_real(*handle, get(&parameters));
+            }
+        }
+        let mut propeller = propeller_values(&preset);
+        for (slot, handle) in propeller.iter_mut().zip(&self.propeller_fields) {
+            if values.was_set_real(*handle) {
+                *slot = values.real(*handle);
+            } else {
+                values.set_real(*handle, *slot);
+            }
+        }
+        let mut advance = (
+            preset.effects.advance_ratio.enabled,
+            preset.effects.advance_ratio.ct_ratio_linear,
+            preset.effects.advance_ratio.ct_ratio_quadratic,
+        );
+        if values.was_set_bool(self.advance_ratio_enabled) {
+            advance.0 = values.bool(self.advance_ratio_enabled);
+        }
+        for (k, handle) in self.advance_ratio.iter().enumerate() {
+            let slot = if k == 0 {
+                &mut advance.1
+            } else {
+                &mut advance.2
+            };
+            if values.was_set_real(*handle) {
+                *slot = values.real(*handle);
+            } else {
+                values.set_real(*handle, *slot);
+            }
+        }
+        values.set_bool(self.advance_ratio_enabled, advance.0);
+        DcMotor::new(
+            parameters,
+            PropellerLoad {
+                thrust_coefficient_n_s2: propeller[0],
+                drag_torque_coefficient_n_m_s2: propeller[1],
+                propeller_inertia_kg_m2: propeller[2],
+                diameter_m: propeller[3],
+                advance_ratio: advance.0.then_some((advance.1, advance.2)),
+            },
+        )
+        .map_err(|e| format!("{e} (preset {name:?} with the parameters set by the host)"))
+    }
+
+    fn write_outputs(&self, values: &mut Values) {
+        let Some(motor) = &self.motor else { return };
+        let out = motor.outputs(
+            &self.state,
+            values.real(self.voltage),
+            values.real(self.supply_voltage),
+            values.real(self.axial_airspeed),
+        );
+        for (handle, value) in self.outputs.iter().zip([
+            out.rotor_speed_rad_s,
+            out.current_a,
+            out.shaft_torque_n_m,
+            out.thrust_n,
+            out.electrical_power_w,
+        ]) {
+            values.set_real(*handle, value);
+        }
+    }
+}
+
+impl FmuModel for Motor {
+    fn info() -> ModelInfo {
+        let mut info = ModelInfo::new("Motor", "Motor");
+        info.description = "DC motor with gearbox and propeller (thesis 2-47..2-66): voltage in; rotor speed, current, shaft torque, thrust and electrical power out; optional inductance; terminal voltage clamped to the supply".into();
+        info.author = "multirotor-fmu developers".into();
+        info.version = env!("CARGO_PKG_VERSION").into();
+        info.license = Some("MIT OR Apache-2.0".into());
+        info.capabilities = Capabilities {
+            can_handle_variable_communication_step_size: true,
+            can_get_and_set_fmu_state: true,
+            can_serialize_fmu_state: true,
+            ..Capabilities::default()
+        };
+        info.log_categories = vec![LogCategory::new("logModel", "Model events")];
+        info.default_experiment = Some(DefaultExperiment {
+            start_time: Some(0.0),
+            stop_time: Some(1.0),
+            step_size: Some(1e-3),
+            ..Default::default()
+        });
+        info
+    }
+
+    fn variables() -> Result<Vec<Variable>, String> {
+        let default = Preset::shipped(DEFAULT_PRESET).map_err(|e| e.to_string())?;
+        let mut variables = vec![Variable::parameter("preset", 0.0)
+            .start_str(DEFAULT_PRESET)
+            .description("Preset whose motor and propeller give the defaults (a name from resources/presets/ or a path)")];
+        for (name, unit, description, get, _) in MOTOR_FIELDS {
+            variables.push(
+                Variable::parameter(name, get(&default.motor))
+                    .unit(unit)
+                    .min(0.0)
+                    .description(description),
+            );
+        }
+        for ((name, unit, description), value) in
+            PROPELLER_FIELDS.iter().zip(propeller_values(&default))
+        {
+            variables.push(
+                Variable::parameter(*name, value)
+                    .unit(*unit)
+                    .min(0.0)
+                    .description(*description),
+            );
+        }
+        let advance = &default.effects.advance_ratio;
+        variables.push(
+            Variable::parameter("advance_ratio_enabled", 0.0)
+                .start_bool(advance.enabled)
+                .description(
+                    "Thrust falls with the advance ratio J: CT(J)/CT(0) = 1 + c1 J + c2 J^2",
+                ),
+        );
+        variables.push(
+            Variable::parameter("advance_ratio_ct_linear", advance.ct_ratio_linear)
+                .unit("1")
+                .description("c1"),
+        );
+        variables.push(
+            Variable::parameter("advance_ratio_ct_quadratic", advance.ct_ratio_quadratic)
+                .unit("1")
+                .description("c2"),
+        );
+        variables.push(
+            Variable::parameter("rotor_speed_start", 0.0)
+                .unit("rad/s")
+                .min(0.0)
+                .description("Initial propeller speed"),
+        );
+        let max_voltage = default.motor.max_voltage_v;
+        variables.push(
+            Variable::input("voltage", 0.0)
+                .unit("V")
+                .range(0.0, max_voltage)
+                .description(
+                    "Commanded terminal voltage (clamped to [0, min(supply_voltage, max_voltage)])",
+                ),
+        );
+        variables.push(
+            Variable::input("supply_voltage", max_voltage)
+                .unit("V")
+                .min(0.0)
+                .description("Battery terminal voltage available to the driver"),
+        );
+        variables.push(
+            Variable::input("axial_airspeed", 0.0)
+                .unit("m/s")
+                .description("Airspeed along the thrust axis into the propeller (advance ratio)"),
+        );
+        let electrical = ["voltage", "supply_voltage"];
+        let none: [&str; 0] = [];
+        variables.push(
+            Variable::output("rotor_speed")
+                .unit("rad/s")
+                .description("Propeller speed")
+                .depends_on(&none),
+        );
+        variables.push(
+            Variable::output("current")
+                .unit("A")
+                .description("Armature current")
+                .depends_on(&electrical),
+        );
+        variables.push(
+            Variable::output("shaft_torque")
+                .unit("N.m")
+                .description("Torque the gearbox delivers to the propeller shaft, eta N K_M i")
+                .depends_on(&electrical),
+        );
+        variables.push(Variable::output("thrust").unit("N").description("Propeller thrust b W^2 (times CT(J)/CT(0) when the advance-ratio effect is on)").depends_on(&["axial_airspeed"]));
+        variables.push(
+            Variable::output("electrical_power")
+                .unit("W")
+                .description("Terminal voltage times current")
+                .depends_on(&electrical),
+        );
+        Ok(variables)
+    }
+
+    fn new(ctx: &InstantiateContext) -> Result<Self, String> {
+        Ok(Motor {
+            preset: ctx.str("preset")?,
+            motor_fields: MOTOR_FIELDS
+                .iter()
+                .map(|f| ctx.real(f.0))
+                .collect::<Result<_, _>>()?,
+            propeller_fields: PROPELLER_FIELDS
+                .iter()
+                .map(|f| ctx.real(f.0))
+                .collect::<Result<_, _>>()?,
+            advance_ratio_enabled: ctx.bool("advance_ratio_enabled")?,
+            advance_ratio: [
+                ctx.real("advance_ratio_ct_linear")?,
+                ctx.real("advance_ratio_ct_quadratic")?,
+            ],
+            rotor_speed_start: ctx.real("rotor_speed_start")?,
+            voltage: ctx.real("voltage")?,
+            supply_voltage: ctx.real("supply_voltage")?,
+            axial_airspeed: ctx.real("axial_airspeed")?,
+            outputs: [
+                ctx.real("rotor_speed")?,
+                ctx.real("current")?,
+                ctx.real("shaft_torque")?,
+                ctx.real("thrust")?,
+                ctx.real("electrical_power")?,
+            ],
+            resource_dir: ctx.resource_dir.map(|p| p.to_path_buf()),
+            motor: None,
+            state: MotorState::default(),
+            substeps_per_ms: 4,
+        })
+    }
+
+    fn exit_initialization(&mut self, values: &mut Values, _log: &Logger) -> Result<(), String> {
+        let motor = self.configure(values)?;
+        let start = values.real(self.rotor_speed_start);
+        if !(start.is_finite() && start >= 0.0) {
+            return Err(format!(
+                "parameter `rotor_speed_start` = {start} is out of range: allowed >= 0"
+            ));
+        }
+        let voltage =
+            motor.terminal_voltage(values.real(self.voltage), values.real(self.supply_voltage));
+        self.state = MotorState {
+            rotor_speed_rad_s: start,
+            current_a: if motor.parameters.inductance_h > 0.0 {
+                0.0
+            } else {
+                (voltage
+                    - motor.parameters.back_emf_constant_v_s_rad
+                        * motor.parameters.gear_ratio
+                        * start)
+                    / motor.parameters.resistance_ohm
+            },
+        };
+        self.motor = Some(motor);
+        self.write_outputs(values);
+        Ok(())
+    }
+
+    fn evaluate_outputs(&mut self, values: &mut Values, _log: &Logger) -> Result<(), String> {
+        self.write_outputs(values);
+        Ok(())
+    }
+
+    fn do_step(&mut self, _t: f64, h: f64, values: &mut Values, _log: &Logger) -> StepOutcome {
+        let Some(motor) = &self.motor else {
+            return StepOutcome::Error("doStep before initialisation".into());
+        };
+        let before = self.state;
+        // The electrical time constant L/R can be far shorter than the mechanical one: take
+        // enough sub-steps for both (RK4 is stable for h < 2.78 tau).
+        let mut substeps =
+            multirotor::dynamics::substep_count(h, 1e-3 / self.substeps_per_ms as f64);
+        if motor.parameters.inductance_h > 0.0 {
+            let electrical_tau = motor.parameters.inductance_h / motor.parameters.resistance_ohm;
+            substeps = substeps.max(multirotor::dynamics::substep_count(h, electrical_tau));
+        }
+        motor.step(
+            &mut self.state,
+            values.real(self.voltage),
+            values.real(self.supply_voltage),
+            h,
+            substeps,
+        );
+        if !(self.state.rotor_speed_rad_s.is_finite() && self.state.current_a.is_finite()) {
+            self.state = before;
+            return StepOutcome::Discard(format!("the motor state became non-finite in a step of {h} s; the state before the step is kept"));
+        }
+        self.write_outputs(values);
+        StepOutcome::Ok
+    }
+
+    fn serialize_state(&self, out: &mut Vec<u8>) {
+        let mut writer = StateWriter::new(out);
+        // The configuration travels with the state, so that it restores into a fresh
+        // instance of another process.
+        writer.bool(self.motor.is_some());
+        if let Some(motor) = &self.motor {
+            let p = &motor.parameters;
+            let load = &motor.load;
+            let (enabled, linear, quadratic) = match load.advance_ratio {
+                Some((linear, quadratic)) => (true, linear, quadratic),
+                None => (false, 0.0, 0.0),
+            };
+            writer.f64s(&[
+                p.resistance_ohm,
+                p.inductance_h,
+                p.back_emf_constant_v_s_rad,
+                p.torque_constant_n_m_a,
+                p.motor_inertia_kg_m2,
+                p.gear_ratio,
+                p.gearbox_efficiency,
+                p.max_voltage_v,
+                load.thrust_coefficient_n_s2,
+                load.drag_torque_coefficient_n_m_s2,
+                load.propeller_inertia_kg_m2,
+                load.diameter_m,
+                linear,
+                quadratic,
+            ]);
+            writer.bool(enabled);
+        }
+        writer.f64s(&[self.state.rotor_speed_rad_s, self.state.current_a]);
+    }
+
+    fn deserialize_state(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let mut reader = StateReader::new(bytes);
+        let motor = if reader.bool()? {
+            let mut c = [0.0; 14];
+            reader.f64s_into(&mut c)?;
+            let enabled = reader.bool()?;
+            let parameters = MotorParameters {
+                resistance_ohm: c[0],
+                inductance_h: c[1],
+                back_emf_constant_v_s_rad: c[2],
+                torque_constant_n_m_a: c[3],
+                motor_inertia_kg_m2: c[4],
+                gear_ratio: c[5],
+                gearbox_efficiency: c[6],
+                max_voltage_v: c[7],
+            };
+            let load = PropellerLoad {
+                thrust_coefficient_n_s2: c[8],
+                drag_torque_coefficient_n_m_s2: c[9],
+                propeller_inertia_kg_m2: c[10],
+                diameter_m: c[11],
+                advance_ratio: enabled.then_some((c[12], c[13])),
+            };
+            Some(
+                DcMotor::new(parameters, load)
+                    .map_err(|e| format!("the saved motor configuration is invalid: {e}"))?,
+            )
+        } else {
+            None
+        };
+        let mut a = [0.0; 2];
+        reader.f64s_into(&mut a)?;
+        reader.finish()?;
+        if !a.iter().all(|x| x.is_finite()) {
+            return Err("the saved motor state is not finite".into());
+        }
+        self.motor = motor;
+        self.state = MotorState {
+            rotor_speed_rad_s: a[0],
+            current_a: a[1],
+        };
+        Ok(())
+    }
+}

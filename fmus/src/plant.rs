@@ -1,0 +1,667 @@
+//! The vehicle plant FMUs (`Quadrotor`, `SixMotor`): the general multirotor model of the
+//! physics core behind the FMI interface. Both are the same code; they differ only in the
+//! airframe data they default to ([`AirframeChoice`]).
+//!
+//! Inputs are the rotor speeds and the wind; outputs the rigid-body state, the specific force
+//! an accelerometer reads, the angular acceleration, airspeed and angle of attack. Every
+//! airframe number is a parameter bound to the selected preset (see [`crate::parameters`]).
+//! doStep integrates with fixed RK4 sub-steps of at most `max_integration_step` that end
+//! exactly on the communication point (bit-for-bit repeatable, see the physics core).
+
+use crate::parameters::{plant_bindings, Accessor, Binding};
+use crate::resources;
+use fmi_export::{
+    BoolRef, Capabilities, DefaultExperiment, FmuModel, InstantiateContext, IntRef, LogCategory,
+    Logger, ModelInfo, RealRef, StateReader, StateWriter, StepOutcome, StrRef, Values, Variable,
+};
+use multirotor::dynamics::{Multirotor, PlantInputs, RigidBodyState, DEFAULT_MAX_STEP_S};
+use multirotor::{imu, Preset};
+use nalgebra::{UnitQuaternion, Vector3};
+use std::marker::PhantomData;
+
+/// Which airframe a plant FMU is for.
+pub trait AirframeChoice: Send + 'static {
+    const MODEL_IDENTIFIER: &'static str;
+    const DEFAULT_PRESET: &'static str;
+    const ROTOR_COUNT: usize;
+    const DESCRIPTION: &'static str;
+}
+
+pub struct QuadrotorAirframe;
+impl AirframeChoice for QuadrotorAirframe {
+    const MODEL_IDENTIFIER: &'static str = "Quadrotor";
+    const DEFAULT_PRESET: &'static str = "syma-x5c";
+    const ROTOR_COUNT: usize = 4;
+    const DESCRIPTION: &'static str = "Quadrotor plant: 6-DOF Newton-Euler rigid body with four rotors as data, body aerodynamics, switchable effects and floor contact. Presets with four rotors: syma-x5c (default), thesis-quad, crazyflie21-brushed, crazyflie21-brushless.";
+}
+
+pub struct SixMotorAirframe;
+impl AirframeChoice for SixMotorAirframe {
+    const MODEL_IDENTIFIER: &'static str = "SixMotor";
+    const DEFAULT_PRESET: &'static str = "six-motor";
+    const ROTOR_COUNT: usize = 6;
+    const DESCRIPTION: &'static str = "Six-motor plant: the quadrotor plus two horizontal pusher propellers along body x (rotors 5 and 6). Presets with six rotors: six-motor (default), thesis-six-motor.";
+}
+
+/// The names of the rigid-body outputs with their unit and description, in output order.
+const STATE_OUTPUTS: [(&str, &str, &str); 19] = [
+    ("x", "m", "Position x, world frame"),
+    ("y", "m", "Position y, world frame"),
+    (
+        "z",
+        "m",
+        "Height above the floor, world frame (z up); never negative",
+    ),
+    (
+        "phi",
+        "rad",
+        "Roll angle (Z-Y-X Euler angles from the quaternion)",
+    ),
+    (
+        "theta",
+        "rad",
+        "Pitch angle (positive nose-down: rotation about body y, which points left)",
+    ),
+    ("psi", "rad", "Yaw angle"),
+    (
+        "qw",
+        "1",
+        "Attitude quaternion, scalar part (body to world)",
+    ),
+    ("qx", "1", "Attitude quaternion, x"),
+    ("qy", "1", "Attitude quaternion, y"),
+    ("qz", "1", "Attitude quaternion, z"),
+    ("vx", "m/s", "Velocity x, world frame"),
+    ("vy", "m/s", "Velocity y, world frame"),
+    ("vz", "m/s", "Velocity z, world frame"),
+    ("u", "m/s", "Velocity along body x"),
+    ("v", "m/s", "Velocity along body y"),
+    ("w", "m/s", "Velocity along body z"),
+    ("p", "rad/s", "Angular rate about body x"),
+    ("q", "rad/s", "Angular rate about body y"),
+    ("r", "rad/s", "Angular rate about body z"),
+];
+
+/// Initial-state parameters: (name, unit, description).
+const START_PARAMETERS: [(&str, &str, &str); 12] = [
+    ("x_start", "m", "Initial position x, world"),
+    ("y_start", "m", "Initial position y, world"),
+    (
+        "z_start",
+        "m",
+        "Initial height; 0 starts resting on the floor",
+    ),
+    ("phi_start", "rad", "Initial roll angle"),
+    ("theta_start", "rad", "Initial pitch angle"),
+    ("psi_start", "rad", "Initial yaw angle"),
+    ("u_start", "m/s", "Initial velocity along body x"),
+    ("v_start", "m/s", "Initial velocity along body y"),
+    ("w_start", "m/s", "Initial velocity along body z"),
+    ("p_start", "rad/s", "Initial angular rate about body x"),
+    ("q_start", "rad/s", "Initial angular rate about body y"),
+    ("r_start", "rad/s", "Initial angular rate about body z"),
+];
+
+fn rotor_input_names(rotor_count: usize) -> Vec<String> {
+    (1..=rotor_count)
+        .map(|i| format!("rotor_speed_{i}"))
+        .collect()
+}
+
+/// Inputs the forces depend on directly (specific force, angular acceleration).
+fn force_inputs(rotor_count: usize) -> Vec<String> {
+    let mut names = rotor_input_names(rotor_count);
+    names.extend(["wind_x", "wind_y", "wind_z"].map(String::from));
+    names
+}
+
+/// The variable statement of a plant with the default preset's values as start values.
+pub fn plant_variables(default: &Preset, rotor_count: usize) -> Result<Vec<Variable>, String> {
+    let max_speed = default.propeller.max_speed_rad_s;
+    let mut variables = vec![Variable::parameter("preset", 0.0)
+        .start_str(default.name.clone())
+        .description("Vehicle preset: a name from resources/presets/ or a path to a preset TOML file. Its numbers are the defaults of every parameter below that the host does not set.")];
+    variables.push(
+        Variable::parameter("max_integration_step", DEFAULT_MAX_STEP_S)
+            .unit("s")
+            .range(1e-6, 0.1)
+            .description("Longest internal RK4 step; each communication step is split into equal sub-steps no longer than this"),
+    );
+    for binding in plant_bindings(rotor_count) {
+        variables.push(binding.variable(default));
+    }
+    for (name, unit, description) in START_PARAMETERS {
+        variables.push(
+            Variable::parameter(name, 0.0)
+                .unit(unit)
+                .description(description),
+        );
+    }
+    for name in rotor_input_names(rotor_count) {
+        variables.push(
+            Variable::input(&name, 0.0)
+                .unit("rad/s")
+                .range(0.0, max_speed)
+                .description(
+                    "Rotor speed command (clamped to [0, max_rotor_speed], a warning is logged)",
+                ),
+        );
+    }
+    for axis in ["x", "y", "z"] {
+        variables.push(
+            Variable::input(format!("wind_{axis}"), 0.0)
+                .unit("m/s")
+                .description(format!(
+                    "Wind velocity {axis}, world frame (forces use the airspeed)"
+                )),
+        );
+    }
+    let none: [&str; 0] = [];
+    for (name, unit, description) in STATE_OUTPUTS {
+        variables.push(
+            Variable::output(name)
+                .unit(unit)
+                .description(description)
+                .depends_on(&none),
+        );
+    }
+    let forcing = force_inputs(rotor_count);
+    for (axis, description) in [("x", "forward"), ("y", "left"), ("z", "up")] {
+        variables.push(
+            Variable::output(format!("a{axis}"))
+                .unit("m/s2")
+                .description(format!("Specific force along body {axis} ({description}) as an accelerometer reads it (+g on z at rest), with IMU bias and noise when enabled"))
+                .depends_on(&forcing),
+        );
+    }
+    for (name, axis) in [("p_dot", "x"), ("q_dot", "y"), ("r_dot", "z")] {
+        variables.push(
+            Variable::output(name)
+                .unit("rad/s2")
+                .description(format!("Angular acceleration about body {axis}"))
+                .depends_on(&forcing),
+        );
+    }
+    for (name, axis) in [("gyro_x", "x"), ("gyro_y", "y"), ("gyro_z", "z")] {
+        variables.push(
+            Variable::output(name)
+                .unit("rad/s")
+                .description(format!("Angular rate about body {axis} as the gyro reads it (with IMU bias and noise when enabled)"))
+                .depends_on(&none),
+        );
+    }
+    let wind = ["wind_x", "wind_y", "wind_z"];
+    variables.push(
+        Variable::output("airspeed")
+            .unit("m/s")
+            .description("Speed relative to the air")
+            .depends_on(&wind),
+    );
+    variables.push(
+        Variable::output("angle_of_attack")
+            .unit("rad")
+            .description("atan2(w_air, u_air) of the body-frame airspeed (positive when the air meets the top face)")
+            .depends_on(&wind),
+    );
+    variables.push(
+        Variable::new("on_ground", fmi_export::VarType::Boolean, fmi_export::Causality::Output, fmi_export::Variability::Discrete)
+            .description("The vehicle rests on the floor (contact active)")
+            .depends_on(&none),
+    );
+    Ok(variables)
+}
+
+/// A parameter binding and the handle of its FMU variable.
+enum BoundHandle {
+    Real(RealRef),
+    Boolean(BoolRef),
+    Integer(IntRef),
+}
+
+/// The plant FMU model.
+pub struct Plant<A: AirframeChoice> {
+    bindings: Vec<(Binding, BoundHandle)>,
+    preset: StrRef,
+    max_integration_step: RealRef,
+    start: Vec<RealRef>,
+    rotor_speeds: Vec<RealRef>,
+    wind: [RealRef; 3],
+    state_outputs: Vec<RealRef>,
+    specific_force: [RealRef; 3],
+    angular_acceleration: [RealRef; 3],
+    gyro: [RealRef; 3],
+    airspeed: RealRef,
+    angle_of_attack: RealRef,
+    on_ground: BoolRef,
+    resource_dir: Option<std::path::PathBuf>,
+    /// Present after initialisation.
+    vehicle: Option<Multirotor>,
+    /// The preset in use (with the host's parameters applied) as TOML: part of the serialised
+    /// state, so that a state restores into a fresh instance of another process.
+    preset_toml: String,
+    max_step_s: f64,
+    /// Number of IMU samples drawn (the noise is a function of this counter).
+    imu_sample: u64,
+    /// The inputs of the last step were clamped (a warning is logged on each new episode).
+    clamping: bool,
+    inputs: PlantInputs,
+    _airframe: PhantomData<A>,
+}
+
+impl<A: AirframeChoice> Plant<A> {
+    fn default_preset() -> Result<Preset, String> {
+        Preset::shipped(A::DEFAULT_PRESET).map_err(|e| e.to_string())
+    }
+
+    /// The preset named by the `preset` parameter with every host-set parameter applied.
+    fn configured_preset(&self, values: &Values) -> Result<Preset, String> {
+        let name = values.str(self.preset);
+        let mut preset = resources::load_preset(name, self.resource_dir.as_deref())?;
+        if preset.rotors.len() != A::ROTOR_COUNT {
+            return Err(format!(
+                "parameter `preset` = {name:?} has {} rotors; the {} FMU has {} (choose a preset with {} rotors)",
+                preset.rotors.len(),
+                A::MODEL_IDENTIFIER,
+                A::ROTOR_COUNT,
+                A::ROTOR_COUNT
+            ));
+        }
+        for (binding, handle) in &self.bindings {
+            match (&binding.accessor, handle) {
+                (Accessor::Real { set, .. }, BoundHandle::Real(h)) if values.was_set_real(*h) => {
+                    let value = values.real(*h);
+                    if binding.min.is_some_and(|m| value < m)
+                        || binding.max.is_some_and(|m| value > m)
+                    {
+                        return Err(format!(
+                            "parameter `{}` = {value} is out of range [{}, {}]",
+                            binding.name,
+                            binding.min.unwrap_or(f64::NEG_INFINITY),
+                            binding.max.unwrap_or(f64::INFINITY)
+                        ));
+                    }
+                    set(&mut preset, value)
+                }
+                (Accessor::Boolean { set, .. }, BoundHandle::Boolean(h))
+                    if values.was_set_bool(*h) =>
+                {
+                    set(&mut preset, values.bool(*h))
+                }
+                (Accessor::Integer { set, .. }, BoundHandle::Integer(h))
+                    if values.was_set_int(*h) =>
+                {
+                    set(&mut preset, values.int(*h))?
+                }
+                _ => {}
+            }
+        }
+        preset.body.aerodynamics_table = resources::resolve_aero_table(
+            &preset.body.aerodynamics_table,
+            self.resource_dir.as_deref(),
+        );
+        Ok(preset)
+    }
+
+    /// Writes the values in use back to the parameters the host did not set, so that reading
+    /// a parameter tells what the model uses.
+    fn report_parameters(&self, preset: &Preset, values: &mut Values) {
+        for (binding, handle) in &self.bindings {
+            match (&binding.accessor, handle) {
+                (Accessor::Real { get, .. }, BoundHandle::Real(h)) => {
+                    values.set_real(*h, get(preset))
+                }
+                (Accessor::Boolean { get, .. }, BoundHandle::Boolean(h)) => {
+                    values.set_bool(*h, get(preset))
+                }
+                (Accessor::Integer { get, .. }, BoundHandle::Integer(h)) => {
+                    values.set_int(*h, get(preset))
+                }
+                _ => {}
+            }
+        }
+    }
+
+    fn read_inputs(&mut self, values: &Values, log: &Logger) {
+        let max = self
+            .vehicle
+            .as_ref()
+            .map_or(f64::INFINITY, |v| v.airframe.rotors[0].max_speed_rad_s);
+        let mut clamped = None;
+        for (slot, handle) in self
+            .inputs
+            .rotor_speeds_rad_s
+            .iter_mut()
+            .zip(&self.rotor_speeds)
+        {
+            let commanded = values.real(*handle);
+            *slot = commanded.clamp(0.0, max);
+            if *slot != commanded {
+                clamped = Some((handle.value_reference(), commanded));
+            }
+        }
+        match (clamped, self.clamping) {
+            (Some((vr, commanded)), false) => {
+                log.warning(format_args!(
+                    "rotor speed input (value reference {vr}) = {commanded} rad/s is outside [0, {max}]: clamped (further clamping in this episode is not reported)"
+                ));
+                self.clamping = true;
+            }
+            (None, true) => self.clamping = false,
+            _ => {}
+        }
+        self.inputs.wind_world_m_s = Vector3::new(
+            values.real(self.wind[0]),
+            values.real(self.wind[1]),
+            values.real(self.wind[2]),
+        );
+    }
+
+    fn write_outputs(&self, values: &mut Values) {
+        let Some(vehicle) = &self.vehicle else { return };
+        let state = &vehicle.state;
+        let (phi, theta, psi) = state.euler_angles();
+        let q = state.attitude.quaternion();
+        let velocity = state.velocity_world_m_s();
+        let (b, w) = (state.velocity_body_m_s, state.angular_velocity_body_rad_s);
+        let numbers = [
+            state.position_m.x,
+            state.position_m.y,
+            state.position_m.z,
+            phi,
+            theta,
+            psi,
+            q.w,
+            q.i,
+            q.j,
+            q.k,
+            velocity.x,
+            velocity.y,
+            velocity.z,
+            b.x,
+            b.y,
+            b.z,
+            w.x,
+            w.y,
+            w.z,
+        ];
+        for (handle, value) in self.state_outputs.iter().zip(numbers) {
+            values.set_real(*handle, value);
+        }
+        let evaluation = vehicle.evaluate_now(&self.inputs);
+        let reading = imu::read(
+            &vehicle.airframe.effects.imu_bias,
+            self.imu_sample,
+            &evaluation.specific_force_body_m_s2,
+            &state.angular_velocity_body_rad_s,
+        );
+        for k in 0..3 {
+            values.set_real(self.specific_force[k], reading.accel_m_s2[k]);
+            values.set_real(
+                self.angular_acceleration[k],
+                evaluation.angular_acceleration_rad_s2[k],
+            );
+            values.set_real(self.gyro[k], reading.gyro_rad_s[k]);
+        }
+        values.set_real(self.airspeed, evaluation.airspeed_body_m_s.norm());
+        values.set_real(
+            self.angle_of_attack,
+            multirotor::aero::angle_of_attack(&evaluation.airspeed_body_m_s),
+        );
+        values.set_bool(self.on_ground, vehicle.on_ground);
+    }
+}
+
+fn handles(
+    ctx: &InstantiateContext,
+    names: impl IntoIterator<Item = String>,
+) -> Result<Vec<RealRef>, String> {
+    names.into_iter().map(|n| ctx.real(&n)).collect()
+}
+
+impl<A: AirframeChoice> FmuModel for Plant<A> {
+    fn info() -> ModelInfo {
+        let mut info = ModelInfo::new(A::MODEL_IDENTIFIER, A::MODEL_IDENTIFIER);
+        info.description = A::DESCRIPTION.to_string();
+        info.author = "multirotor-fmu developers".to_string();
+        info.version = env!("CARGO_PKG_VERSION").to_string();
+        info.license = Some("MIT OR Apache-2.0".to_string());
+        info.capabilities = Capabilities {
+            can_handle_variable_communication_step_size: true,
+            can_get_and_set_fmu_state: true,
+            can_serialize_fmu_state: true,
+            ..Capabilities::default()
+        };
+        info.log_categories = vec![LogCategory::new(
+            "logModel",
+            "Model events: preset loaded, lift-off, touchdown, clamped inputs",
+        )];
+        info.default_experiment = Some(DefaultExperiment {
+            start_time: Some(0.0),
+            stop_time: Some(10.0),
+            step_size: Some(1e-3),
+            ..Default::default()
+        });
+        info
+    }
+
+    fn variables() -> Result<Vec<Variable>, String> {
+        plant_variables(&Self::default_preset()?, A::ROTOR_COUNT)
+    }
+
+    fn new(ctx: &InstantiateContext) -> Result<Self, String> {
+        let bindings = plant_bindings(A::ROTOR_COUNT)
+            .into_iter()
+            .map(|binding| {
+                let handle = match binding.accessor {
+                    Accessor::Real { .. } => BoundHandle::Real(ctx.real(&binding.name)?),
+                    Accessor::Boolean { .. } => BoundHandle::Boolean(ctx.bool(&binding.name)?),
+                    Accessor::Integer { .. } => BoundHandle::Integer(ctx.int(&binding.name)?),
+                };
+                Ok((binding, handle))
+            })
+            .collect::<Result<Vec<_>, String>>()?;
+        let three = |prefix: &str| -> Result<[RealRef; 3], String> {
+            Ok([
+                ctx.real(&format!("{prefix}x"))?,
+                ctx.real(&format!("{prefix}y"))?,
+                ctx.real(&format!("{prefix}z"))?,
+            ])
+        };
+        Ok(Plant {
+            bindings,
+            preset: ctx.str("preset")?,
+            max_integration_step: ctx.real("max_integration_step")?,
+            start: handles(ctx, START_PARAMETERS.iter().map(|(n, _, _)| n.to_string()))?,
+            rotor_speeds: handles(ctx, rotor_input_names(A::ROTOR_COUNT))?,
+            wind: three("wind_")?,
+            state_outputs: handles(ctx, STATE_OUTPUTS.iter().map(|(n, _, _)| n.to_string()))?,
+            specific_force: three("a")?,
+            angular_acceleration: [ctx.real("p_dot")?, ctx.real("q_dot")?, ctx.real("r_dot")?],
+            gyro: three("gyro_")?,
+            airspeed: ctx.real("airspeed")?,
+            angle_of_attack: ctx.real("angle_of_attack")?,
+            on_ground: ctx.bool("on_ground")?,
+            resource_dir: ctx.resource_dir.map(|p| p.to_path_buf()),
+            vehicle: None,
+            preset_toml: String::new(),
+            max_step_s: DEFAULT_MAX_STEP_S,
+            imu_sample: 0,
+            clamping: false,
+            inputs: PlantInputs::hovering(vec![0.0; A::ROTOR_COUNT]),
+            _airframe: PhantomData,
+        })
+    }
+
+    fn exit_initialization(&mut self, values: &mut Values, log: &Logger) -> Result<(), String> {
+        let preset = self.configured_preset(values)?;
+        let vehicle = preset.build().map_err(|e| {
+            format!(
+                "{e} (preset {:?} with the parameters set by the host)",
+                preset.name
+            )
+        })?;
+        self.report_parameters(&preset, values);
+        let s: Vec<f64> = self.start.iter().map(|h| values.real(*h)).collect();
+        if s[2] < 0.0 {
+            return Err(format!(
+                "parameter `z_start` = {} is out of range: allowed >= 0 (the floor is z = 0)",
+                s[2]
+            ));
+        }
+        let state = RigidBodyState {
+            position_m: Vector3::new(s[0], s[1], s[2]),
+            attitude: UnitQuaternion::from_euler_angles(s[3], s[4], s[5]),
+            velocity_body_m_s: Vector3::new(s[6], s[7], s[8]),
+            angular_velocity_body_rad_s: Vector3::new(s[9], s[10], s[11]),
+        };
+        self.max_step_s = values.real(self.max_integration_step);
+        log.info(
+            "logModel",
+            format_args!(
+                "preset {:?}: {} rotors, mass {} kg",
+                preset.name,
+                vehicle.airframe.rotor_count(),
+                vehicle.airframe.mass_kg
+            ),
+        );
+        self.vehicle = Some(Multirotor::new(vehicle.airframe, state));
+        self.preset_toml = preset.to_toml_string();
+        self.imu_sample = 0;
+        self.read_inputs(values, log);
+        self.write_outputs(values);
+        Ok(())
+    }
+
+    fn evaluate_outputs(&mut self, values: &mut Values, log: &Logger) -> Result<(), String> {
+        self.read_inputs(values, log);
+        self.write_outputs(values);
+        Ok(())
+    }
+
+    fn do_step(&mut self, _t: f64, h: f64, values: &mut Values, log: &Logger) -> StepOutcome {
+        self.read_inputs(values, log);
+        let max_step = self.max_step_s;
+        let Some(vehicle) = self.vehicle.as_mut() else {
+            return StepOutcome::Error("doStep before initialisation".into());
+        };
+        let before = (vehicle.state, vehicle.on_ground, vehicle.time_s);
+        let was_on_ground = vehicle.on_ground;
+        vehicle.advance(&self.inputs, h, max_step);
+        if !vehicle.state.is_finite() {
+            (vehicle.state, vehicle.on_ground, vehicle.time_s) = before;
+            return StepOutcome::Discard(format!(
+                "the state became non-finite during the step of {h} s; the state before the step is kept (check the inputs and parameters)"
+            ));
+        }
+        if was_on_ground != vehicle.on_ground {
+            let event = if vehicle.on_ground {
+                "touchdown"
+            } else {
+                "lift-off"
+            };
+            log.info(
+                "logModel",
+                format_args!("{event} at t = {} s", vehicle.time_s),
+            );
+        }
+        self.imu_sample += 1;
+        self.write_outputs(values);
+        StepOutcome::Ok
+    }
+
+    fn serialize_state(&self, out: &mut Vec<u8>) {
+        let mut writer = StateWriter::new(out);
+        writer.bool(self.vehicle.is_some());
+        if let Some(vehicle) = &self.vehicle {
+            writer.str(&self.preset_toml);
+            let s = &vehicle.state;
+            let q = s.attitude.quaternion();
+            writer.f64s(&[
+                s.position_m.x,
+                s.position_m.y,
+                s.position_m.z,
+                q.w,
+                q.i,
+                q.j,
+                q.k,
+                s.velocity_body_m_s.x,
+                s.velocity_body_m_s.y,
+                s.velocity_body_m_s.z,
+                s.angular_velocity_body_rad_s.x,
+                s.angular_velocity_body_rad_s.y,
+                s.angular_velocity_body_rad_s.z,
+                vehicle.time_s,
+                self.max_step_s,
+            ]);
+            writer.bool(vehicle.on_ground);
+            let inputs = &self.inputs;
+            writer.f64s(&inputs.rotor_speeds_rad_s);
+            writer.f64s(inputs.wind_world_m_s.as_slice());
+        }
+        writer.u64(self.imu_sample);
+        writer.bool(self.clamping);
+    }
+
+    fn deserialize_state(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let mut reader = StateReader::new(bytes);
+        if reader.bool()? {
+            let preset_toml = reader.string()?;
+            let mut a = [0.0; 15];
+            reader.f64s_into(&mut a)?;
+            let on_ground = reader.bool()?;
+            let mut rotor_speeds = vec![0.0; A::ROTOR_COUNT];
+            reader.f64s_into(&mut rotor_speeds)?;
+            let mut wind = [0.0; 3];
+            reader.f64s_into(&mut wind)?;
+            let quaternion = nalgebra::Quaternion::new(a[3], a[4], a[5], a[6]);
+            if !a
+                .iter()
+                .chain(&rotor_speeds)
+                .chain(&wind)
+                .all(|x| x.is_finite())
+                || (quaternion.norm() - 1.0).abs() > 1e-9
+            {
+                return Err(
+                    "the saved plant state is not finite or its quaternion is not unit length"
+                        .into(),
+                );
+            }
+            let state = RigidBodyState {
+                position_m: Vector3::new(a[0], a[1], a[2]),
+                // Not renormalised: a restored state must continue bit for bit.
+                attitude: UnitQuaternion::new_unchecked(quaternion),
+                velocity_body_m_s: Vector3::new(a[7], a[8], a[9]),
+                angular_velocity_body_rad_s: Vector3::new(a[10], a[11], a[12]),
+            };
+            if self.vehicle.is_none() || preset_toml != self.preset_toml {
+                let preset = Preset::from_toml_str(&preset_toml, "serialized FMU state")
+                    .map_err(|e| e.to_string())?;
+                if preset.rotors.len() != A::ROTOR_COUNT {
+                    return Err(format!(
+                        "the saved state is of a vehicle with {} rotors, not {}",
+                        preset.rotors.len(),
+                        A::ROTOR_COUNT
+                    ));
+                }
+                let vehicle = preset
+                    .build()
+                    .map_err(|e| format!("the saved state's preset is invalid: {e}"))?;
+                self.vehicle = Some(Multirotor::new(vehicle.airframe, state));
+                self.preset_toml = preset_toml;
+            }
+            let vehicle = self.vehicle.as_mut().expect("built above");
+            vehicle.state = state;
+            vehicle.time_s = a[13];
+            vehicle.on_ground = on_ground;
+            self.max_step_s = a[14];
+            self.inputs.rotor_speeds_rad_s = rotor_speeds;
+            self.inputs.wind_world_m_s = Vector3::from(wind);
+        } else {
+            self.vehicle = None;
+            self.preset_toml.clear();
+        }
+        self.imu_sample = reader.u64()?;
+        self.clamping = reader.bool()?;
+        reader.finish()
+    }
+}
