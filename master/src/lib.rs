@@ -1,0 +1,34 @@
+//! `cosim`: an FMI 2.0 co-simulation master.
+//!
+//! - [`System::load`] reads an SSP 1.0 system (`.ssd`, or an `.ssp` archive with
+//!   `SystemStructure.ssd` and `resources/*.fmu`), unpacks every FMU safely
+//!   ([`archive`]), imports it with the `fmi` crate, wires the connections, applies the
+//!   parameter values and initializes; [`System::new`] does the same from a
+//!   [`SystemDescription`] built in code.
+//! - [`System::step`] advances one fixed communication step; [`System::columns`] and
+//!   [`System::values`] read the outputs at the current point, [`System::get`]/[`System::set`]
+//!   any variable; [`run_to_csv`] runs to the stop time writing a CSV that
+//!   `fmpy.util.read_csv` reads.
+//!
+//! The algorithm (evaluation order, initialization, how it compares with libcosim and fmpy)
+//! is documented in [`system`].
+
+// Errors are rare and carry their whole context (instance, variable, time, file, FMU log);
+// boxing them would only add noise.
+#![allow(clippy::result_large_err)]
+
+pub mod archive;
+pub mod error;
+pub mod fmu;
+mod fmulog;
+pub mod results;
+pub mod ssp;
+pub mod system;
+
+pub use archive::Limits;
+pub use error::{Error, Result};
+pub use results::{run_to_csv, RunSummary};
+pub use ssp::{
+    ComponentDescription, ConnectionDescription, ParameterValue, SystemDescription, Value,
+};
+pub use system::{Options, System};

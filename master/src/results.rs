@@ -1,0 +1,125 @@
+//! Results as CSV (`"time","comp.var",...`, one row per communication point), the format of
+//! the FMI cross-check rules that `fmpy.util.read_csv` reads.
+//!
+//! A failing run keeps the rows computed before the failure in the CSV (it stays readable)
+//! and writes the error beside it in `<csv>.error.txt`; `read_csv` takes no comment lines, so
+//! the mark cannot go inside the CSV. A successful run removes a stale `.error.txt`.
+
+use crate::error::{Error, Result};
+use crate::system::{Options, System};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// What a run did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSummary {
+    pub rows: u64,
+    pub end_time: f64,
+    /// The error that ended the run early, if any (also in the `.error.txt` file).
+    pub error: Option<Error>,
+    pub error_file: Option<PathBuf>,
+}
+
+/// The sidecar file that marks a CSV as partial.
+pub fn error_file_for(csv: &Path) -> PathBuf {
+    let mut name = csv.file_name().unwrap_or_default().to_os_string();
+    name.push(".error.txt");
+    csv.with_file_name(name)
+}
+
+fn format_value(v: f64) -> String {
+    // Shortest representation that reads back to the same f64.
+    format!("{v:?}")
+}
+
+/// Loads `system` (a .ssd or .ssp) and runs it to the stop time into `csv`.
+///
+/// Returns `Err` only when nothing could be run (the system did not load); an error during the
+/// run comes back in [`RunSummary::error`] with the rows so far written.
+pub fn run_to_csv(
+    system: &Path,
+    options: &Options,
+    csv: &Path,
+    progress: bool,
+) -> Result<RunSummary> {
+    let err_path = error_file_for(csv);
+    let _ = std::fs::remove_file(&err_path);
+    let write_error = |e: &Error| {
+        let _ = std::fs::write(&err_path, format!("{e}\n"));
+    };
+    let mut sys = match System::load(system, options) {
+        Ok(s) => s,
+        Err(e) => {
+            write_error(&e);
+            return Err(e);
+        }
+    };
+    let file = std::fs::File::create(csv)
+        .map_err(|e| Error::new(format!("cannot write {}: {e}", csv.display())).file(csv))?;
+    let mut out = std::io::BufWriter::new(file);
+    let mut header = vec!["\"time\"".to_string()];
+    header.extend(
+        sys.columns()
+            .iter()
+            .map(|c| format!("\"{}\"", c.replace('"', "'"))),
+    );
+    writeln!(out, "{}", header.join(","))?;
+
+    let bar = indicatif::ProgressBar::with_draw_target(
+        Some(sys.step_count()),
+        indicatif::ProgressDrawTarget::hidden(),
+    );
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} steps, t = {msg} s, {elapsed} elapsed, {eta} left",
+        )
+        .expect("valid template"),
+    );
+    let started = Instant::now();
+    let mut shown = false;
+    let mut rows = 0u64;
+    let mut end_time = sys.time();
+    let result = sys.run(|t, values| {
+        let mut line = format_value(t);
+        for v in values {
+            line.push(',');
+            line.push_str(&format_value(*v));
+        }
+        writeln!(out, "{line}")
+            .map_err(|e| Error::new(format!("cannot write {}: {e}", csv.display())))?;
+        rows += 1;
+        end_time = t;
+        if progress {
+            if !shown && started.elapsed() > Duration::from_secs(2) {
+                bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+                shown = true;
+            }
+            if rows % 64 == 0 {
+                bar.set_position(rows.saturating_sub(1));
+                bar.set_message(format!("{t:.3}"));
+            }
+        }
+        Ok(())
+    });
+    bar.finish_and_clear();
+    out.flush()?;
+    let result = result.and_then(|_| sys.terminate());
+    match result {
+        Ok(()) => Ok(RunSummary {
+            rows,
+            end_time,
+            error: None,
+            error_file: None,
+        }),
+        Err(e) => {
+            write_error(&e);
+            Ok(RunSummary {
+                rows,
+                end_time,
+                error: Some(e),
+                error_file: Some(err_path.clone()),
+            })
+        }
+    }
+}
