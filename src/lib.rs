@@ -13,10 +13,13 @@ pub mod control;
 pub mod dynamics;
 pub mod effects;
 pub mod error;
+pub mod flight_log;
 pub mod imu;
 pub mod motor;
+pub mod plot;
 pub mod preset;
 pub mod reproduction;
+pub mod residual;
 pub mod simulation;
 pub mod trim;
 

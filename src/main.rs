@@ -27,6 +27,8 @@ enum Command {
     },
     /// The shipped presets.
     Presets,
+    /// Residual analysis of flight logs: what the model misses, fitted, before/after.
+    Residual(multirotor::residual::cli::ResidualCommand),
 }
 
 fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
@@ -67,6 +69,7 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
                 trim.thrust_to_weight
             );
         }
+        Command::Residual(command) => multirotor::residual::cli::run(command)?,
         Command::Presets => {
             for name in preset::shipped_preset_names() {
                 let preset = Preset::shipped(&name)?;

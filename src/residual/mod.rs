@@ -1,0 +1,1226 @@
+//! Residual analysis: run the declared model against a measured flight log, find what it
+//! misses, name the physical effect, fit it, and show the error before and after.
+//!
+//! Method (stated in every report):
+//! 1. **Equation error.** At every sample the physics core predicts the body specific force and
+//!    angular acceleration from the logged state (attitude, velocity, rate, height) and rotor
+//!    speeds. The measurement is the accelerometer and the centred derivative of the gyro.
+//!    Measurements, predictions and every regressor pass through the *same* zero-phase
+//!    low-pass (second-order Butterworth, forward-backward), so the comparison is fair; the
+//!    filtered samples are decimated to the filter's bandwidth (so that neighbouring rows are
+//!    nearly independent) and each channel is divided by its noise floor.
+//! 2. **Segments.** Each log is either a fitting or a held-out log, or (one log alone) split
+//!    into a contiguous fitting part followed by a contiguous held-out part.
+//! 3. **Candidates** ([`model::Effect`]): regressors are derivatives of the model's own
+//!    predictions with respect to each effect's coefficients. **Forward stepwise** selection
+//!    with Huber-IRLS weights: at each step every remaining candidate is added in turn; it
+//!    passes when the partial F-test (p < alpha), BIC (decreases) and the held-out segment
+//!    (weighted RSS falls by more than a margin) agree and its 95 % interval excludes zero
+//!    with the physically expected sign. The best passing candidate is accepted unless
+//!    another passing candidate is collinear with it (largest canonical correlation above
+//!    the threshold, i.e. variance inflation above 1/(1-rho^2)): then the group is reported
+//!    as ambiguous and none of it is taken. Motor lag is a dynamic candidate: its time
+//!    constant is chosen by a 1-D search. The accepted set is refined by Gauss-Newton steps
+//!    through the full model.
+//! 4. **Refusal** when nothing passes: the residual RMS against the noise floor, Ljung-Box
+//!    whiteness and the largest cross-correlations with the candidates say why.
+//! 5. **Correction.** The accepted effects are written into a corrected preset, which is
+//!    loaded back, built and re-run on the held-out segment (RMSE, fit %, whiteness).
+
+pub mod cli;
+pub mod model;
+pub mod report;
+pub mod select;
+pub mod signal;
+pub mod synthetic;
+
+use crate::flight_log::{FlightLog, Mapping};
+use crate::preset::Preset;
+use model::{corrected_model, CorrectedModel, Effect, ExpectedSign, Segment, CHANNELS};
+use nalgebra::{DMatrix, DVector};
+use select::Design;
+use signal::ZeroPhaseLowPass;
+use std::path::{Path, PathBuf};
+
+/// Settings of one analysis.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// Cut-off of the zero-phase low-pass (Hz).
+    pub cutoff_hz: f64,
+    /// Fitting share of a log that is split (the rest is held out).
+    pub fit_fraction: f64,
+    /// Significance level of the partial F-test.
+    pub alpha: f64,
+    /// Smallest relative fall of the held-out weighted RSS that counts as agreement.
+    pub heldout_min_improvement: f64,
+    /// Canonical correlation above which two candidates are reported as ambiguous.
+    pub collinearity_threshold: f64,
+    /// Effects tried (default: the whole library).
+    pub candidates: Vec<Effect>,
+    /// Time constants tried by the motor-lag search (s).
+    pub motor_lag_grid_s: Vec<f64>,
+    pub gauss_newton_iterations: usize,
+    /// Length of the restarted simulations of the simulation error (s).
+    pub simulation_window_s: f64,
+    /// Worker threads for the regressor columns.
+    pub threads: usize,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            cutoff_hz: 20.0,
+            fit_fraction: 0.7,
+            alpha: 1e-3,
+            heldout_min_improvement: 2e-3,
+            collinearity_threshold: 0.95,
+            candidates: Effect::ALL.to_vec(),
+            motor_lag_grid_s: vec![0.005, 0.01, 0.015, 0.02, 0.03, 0.045, 0.065, 0.1, 0.15],
+            gauss_newton_iterations: 3,
+            simulation_window_s: 0.25,
+            threads: std::thread::available_parallelism().map_or(1, |n| n.get().min(2)),
+        }
+    }
+}
+
+/// Why an analysis could not run.
+#[derive(Debug)]
+pub enum AnalysisError {
+    Log(crate::flight_log::LogError),
+    Model(crate::error::ModelError),
+    Input(String),
+    Io(String),
+}
+
+impl std::fmt::Display for AnalysisError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            AnalysisError::Log(e) => write!(f, "{e}"),
+            AnalysisError::Model(e) => write!(f, "{e}"),
+            AnalysisError::Input(e) | AnalysisError::Io(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for AnalysisError {}
+
+impl From<crate::flight_log::LogError> for AnalysisError {
+    fn from(e: crate::flight_log::LogError) -> Self {
+        AnalysisError::Log(e)
+    }
+}
+impl From<crate::error::ModelError> for AnalysisError {
+    fn from(e: crate::error::ModelError) -> Self {
+        AnalysisError::Model(e)
+    }
+}
+
+/// One accepted effect.
+#[derive(Debug, Clone)]
+pub struct Selected {
+    pub effect: Effect,
+    pub coefficients: Vec<(String, f64)>,
+    pub ci95: Vec<(String, f64, f64)>,
+    pub f_statistic: f64,
+    pub p_value: f64,
+    pub delta_bic: f64,
+    pub heldout_improvement: f64,
+    pub max_vif: f64,
+}
+
+/// The outcome for a candidate that was tried at the step it was last considered.
+#[derive(Debug, Clone)]
+pub struct CandidateVerdict {
+    pub effect: Effect,
+    pub step: usize,
+    pub f_statistic: f64,
+    pub p_value: f64,
+    pub delta_bic: f64,
+    pub heldout_improvement: f64,
+    pub sign_ok: bool,
+    pub passed: bool,
+    pub note: String,
+}
+
+/// Error metrics of one model on the held-out rows.
+#[derive(Debug, Clone, Default)]
+pub struct Metrics {
+    pub rmse: [f64; 6],
+    pub fit_percent: [f64; 6],
+    pub ljung_box_p: [f64; 6],
+    /// RMS of the velocity and rate errors at the end of restarted simulations.
+    pub simulation_velocity_rmse_m_s: f64,
+    pub simulation_rate_rmse_rad_s: f64,
+    pub simulation_windows: usize,
+}
+
+/// Everything an analysis found.
+#[derive(Debug, Clone)]
+pub struct Analysis {
+    pub airframe: String,
+    pub fit_segments: Vec<(String, f64, f64)>,
+    pub heldout_segments: Vec<(String, f64, f64)>,
+    pub fit_rows: usize,
+    pub heldout_rows: usize,
+    pub decimation: usize,
+    pub cutoff_hz: f64,
+    pub noise_floor: [f64; 6],
+    pub selected: Vec<Selected>,
+    pub ambiguous: Vec<Vec<Effect>>,
+    pub verdicts: Vec<CandidateVerdict>,
+    pub not_applicable: Vec<(Effect, String)>,
+    pub refused: bool,
+    pub refusal_reason: Option<String>,
+    /// Remarks of the selection (nested candidates resolved by parsimony).
+    pub notes: Vec<String>,
+    pub cross_correlations: Vec<(String, String, f64)>,
+    pub before: Metrics,
+    pub after: Metrics,
+    pub theta: [f64; model::PARAMETER_COUNT],
+    pub corrected_preset: Preset,
+    pub corrected_notes: Vec<String>,
+    pub rotor_outliers: usize,
+    pub residual_outliers: usize,
+    pub robust_downweighted: usize,
+    /// Held-out series for the plots: time, before and after residuals (filtered).
+    pub plot_time_s: Vec<f64>,
+    pub plot_before: [Vec<f64>; 6],
+    pub plot_after: [Vec<f64>; 6],
+    pub candidate_correlations: Vec<(String, [f64; 6])>,
+    pub elapsed_s: f64,
+}
+
+/// Filtered segment data kept between steps.
+struct Prepared {
+    segments: Vec<Segment>,
+    /// Per segment, the filtered measurements.
+    measured: Vec<[Vec<f64>; 6]>,
+    /// Per segment, the kept (decimated, in-flight, away from the ends) sample indices.
+    rows: Vec<Vec<usize>>,
+    filter: ZeroPhaseLowPass,
+}
+
+impl Prepared {
+    fn new(
+        segments: Vec<Segment>,
+        options: &Options,
+        decimation: usize,
+        declared: &CorrectedModel,
+    ) -> (Prepared, usize) {
+        let mut outliers = 0;
+        let mut measured = Vec::new();
+        let mut rows = Vec::new();
+        let mut segments = segments;
+        let rate = 1.0 / segments.first().map_or(0.002, |s| s.dt_s);
+        let filter = ZeroPhaseLowPass::new(options.cutoff_hz, rate);
+        let edge = signal::edge_samples(options.cutoff_hz, rate);
+        for segment in &mut segments {
+            outliers += reject_measurement_outliers(segment, declared);
+            let filtered = std::array::from_fn(|c| {
+                let mut x = segment.measured_raw[c].clone();
+                filter.apply(&mut x);
+                x
+            });
+            measured.push(filtered);
+            let n = segment.len();
+            let mut kept = Vec::new();
+            let mut k = edge;
+            while k + edge < n {
+                // Away from take-off and landing too (the filter spreads the contact).
+                let lo = k.saturating_sub(edge);
+                let hi = (k + edge).min(n - 1);
+                if segment.in_flight[lo..=hi].iter().all(|f| *f) {
+                    kept.push(k);
+                }
+                k += decimation;
+            }
+            rows.push(kept);
+        }
+        (
+            Prepared {
+                segments,
+                measured,
+                rows,
+                filter,
+            },
+            outliers,
+        )
+    }
+
+    fn row_count(&self) -> usize {
+        self.rows.iter().map(|r| r.len()).sum()
+    }
+
+    /// Filtered predictions of a model at the kept rows, channel-major.
+    fn predictions(&self, model: &CorrectedModel) -> Vec<[Vec<f64>; 6]> {
+        self.segments
+            .iter()
+            .map(|s| {
+                let mut p = s.predict_raw(model);
+                for c in p.iter_mut() {
+                    self.filter.apply(c);
+                }
+                p
+            })
+            .collect()
+    }
+
+    /// Stacks per-segment channel series at the kept rows, divided by the noise floor.
+    fn stack(&self, series: &[[Vec<f64>; 6]], floor: &[f64; 6]) -> Vec<f64> {
+        let n = self.row_count();
+        let mut out = vec![0.0; 6 * n];
+        for c in 0..6 {
+            let mut i = 0;
+            for (s, rows) in self.rows.iter().enumerate() {
+                for &k in rows {
+                    out[c * n + i] = series[s][c][k] / floor[c];
+                    i += 1;
+                }
+            }
+        }
+        out
+    }
+
+    fn residual(&self, model: &CorrectedModel, floor: &[f64; 6]) -> Vec<f64> {
+        let predicted = self.predictions(model);
+        let m = self.stack(&self.measured, floor);
+        let p = self.stack(&predicted, floor);
+        m.iter().zip(&p).map(|(a, b)| a - b).collect()
+    }
+}
+
+/// Replaces isolated spikes of the measured channels (far from the running median of the raw
+/// residual against the declared model) and returns how many samples were replaced.
+fn reject_measurement_outliers(segment: &mut Segment, model: &CorrectedModel) -> usize {
+    let predicted = segment.predict_raw(model);
+    let mut count = 0;
+    for c in 0..6 {
+        let residual: Vec<f64> = segment.measured_raw[c]
+            .iter()
+            .zip(&predicted[c])
+            .map(|(m, p)| m - p)
+            .collect();
+        let medians = crate::flight_log::running_median(&residual, 5);
+        let mut deviations: Vec<f64> = residual
+            .iter()
+            .zip(&medians)
+            .map(|(r, m)| (r - m).abs())
+            .collect();
+        let scale = 1.4826 * crate::flight_log::median(&mut deviations);
+        if scale <= 0.0 {
+            continue;
+        }
+        for k in 0..residual.len() {
+            if (residual[k] - medians[k]).abs() > 8.0 * scale {
+                segment.measured_raw[c][k] = predicted[c][k] + medians[k];
+                count += 1;
+            }
+        }
+    }
+    count
+}
+
+/// Noise floor of each filtered channel (see the module doc): white-noise level of the raw
+/// measurement and of the raw prediction from second differences, times the noise gain of
+/// the filtering pipeline, added in quadrature.
+fn noise_floor(prepared: &Prepared, model: &CorrectedModel) -> [f64; 6] {
+    let mut sum = [0.0; 6];
+    let mut weight = 0.0;
+    for segment in &prepared.segments {
+        let dt = segment.dt_s;
+        let gain = prepared.filter.noise_gain(None);
+        let gain_derivative = prepared.filter.noise_gain(Some(dt));
+        let predicted = segment.predict_raw(model);
+        let n = segment.len() as f64;
+        for c in 0..6 {
+            let measured = if c < 3 {
+                signal::white_noise_std(&segment.measured_raw[c]) * gain
+            } else {
+                signal::white_noise_std(&segment.gyro_raw[c - 3]) * gain_derivative
+            };
+            let predicted = signal::white_noise_std(&predicted[c]) * gain;
+            sum[c] += n * (measured * measured + predicted * predicted);
+        }
+        weight += n;
+    }
+    sum.map(|s| (s / weight.max(1.0)).sqrt().max(1e-9))
+}
+
+/// Regressor columns of the given coefficients at `theta` (stacked, floor-normalised):
+/// forward differences of the model's own predictions.
+fn columns(
+    prepared: &Prepared,
+    base: &crate::airframe::Airframe,
+    theta: &[f64; model::PARAMETER_COUNT],
+    coefficients: &[(Effect, usize)],
+    floor: &[f64; 6],
+    threads: usize,
+) -> Vec<Vec<f64>> {
+    let reference = prepared.stack(&prepared.predictions(&corrected_model(base, theta)), floor);
+    let work = |&(effect, index): &(Effect, usize)| -> Vec<f64> {
+        let step = effect.step();
+        let mut moved = *theta;
+        moved[index] += step;
+        let shifted = prepared.stack(&prepared.predictions(&corrected_model(base, &moved)), floor);
+        shifted
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| (a - b) / step)
+            .collect()
+    };
+    parallel_map(coefficients, threads, work)
+}
+
+fn parallel_map<T: Sync, R: Send>(
+    items: &[T],
+    threads: usize,
+    f: impl Fn(&T) -> R + Sync,
+) -> Vec<R> {
+    if threads <= 1 || items.len() < 2 {
+        return items.iter().map(&f).collect();
+    }
+    let chunk = items.len().div_ceil(threads);
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = items
+            .chunks(chunk)
+            .map(|part| scope.spawn(|| part.iter().map(&f).collect::<Vec<R>>()))
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().expect("a regressor worker panicked"))
+            .collect()
+    })
+}
+
+/// Splits logs into fitting and held-out segments.
+fn split_segments(
+    fit_logs: &[FlightLog],
+    heldout_logs: &[FlightLog],
+    fit_fraction: f64,
+) -> Result<(Vec<Segment>, Vec<Segment>), AnalysisError> {
+    let mut fit = Vec::new();
+    let mut heldout = Vec::new();
+    if heldout_logs.is_empty() {
+        if !(0.1..=0.95).contains(&fit_fraction) {
+            return Err(AnalysisError::Input(format!(
+                "--fit-fraction {fit_fraction} must be within 0.1..0.95"
+            )));
+        }
+        for log in fit_logs {
+            let cut = ((log.len() as f64) * fit_fraction).round() as usize;
+            fit.push(Segment::from_log(log, 0..cut));
+            heldout.push(Segment::from_log(log, cut..log.len()));
+        }
+    } else {
+        fit.extend(fit_logs.iter().map(|l| Segment::from_log(l, 0..l.len())));
+        heldout.extend(
+            heldout_logs
+                .iter()
+                .map(|l| Segment::from_log(l, 0..l.len())),
+        );
+    }
+    Ok((fit, heldout))
+}
+
+/// Runs the whole analysis on logs already read.
+pub fn analyse(
+    preset: &Preset,
+    fit_logs: &[FlightLog],
+    heldout_logs: &[FlightLog],
+    options: &Options,
+) -> Result<Analysis, AnalysisError> {
+    let started = std::time::Instant::now();
+    let vehicle = preset.build()?;
+    let base = vehicle.airframe.clone();
+    for log in fit_logs.iter().chain(heldout_logs) {
+        if log.rotor_count() != base.rotor_count() {
+            return Err(AnalysisError::Input(format!(
+                "{}: {} rotor speed columns, the airframe '{}' has {} rotors",
+                log.source,
+                log.rotor_count(),
+                preset.name,
+                base.rotor_count()
+            )));
+        }
+    }
+    if fit_logs.is_empty() {
+        return Err(AnalysisError::Input("no fitting log".into()));
+    }
+    let (fit_segments, heldout_segments) =
+        split_segments(fit_logs, heldout_logs, options.fit_fraction)?;
+    let zero = [0.0; model::PARAMETER_COUNT];
+    let declared = corrected_model(&base, &zero);
+    let rate = 1.0 / fit_segments[0].dt_s;
+    let decimation = ((rate / (2.0 * options.cutoff_hz)).floor() as usize).max(1);
+    let (fit, fit_outliers) = Prepared::new(fit_segments, options, decimation, &declared);
+    let (heldout, heldout_outliers) =
+        Prepared::new(heldout_segments, options, decimation, &declared);
+    if fit.row_count() < 20 || heldout.row_count() < 20 {
+        return Err(AnalysisError::Input(format!(
+            "too little flight to analyse: {} fitting and {} held-out rows after trimming \
+             (samples on the floor and the filter's end transients are dropped)",
+            fit.row_count(),
+            heldout.row_count()
+        )));
+    }
+    let floor = noise_floor(&fit, &declared);
+
+    // Candidate coefficients and their applicability.
+    let mut not_applicable = Vec::new();
+    let mut candidate_coefficients = Vec::new();
+    let has_vbat = fit.segments.iter().all(|s| s.vbat_v.is_some());
+    let has_position = fit.segments.iter().all(|s| s.has_position);
+    for &effect in &options.candidates {
+        if effect == Effect::BatterySag && !has_vbat {
+            not_applicable.push((effect, "the log has no battery voltage (vbat)".to_string()));
+            continue;
+        }
+        if effect == Effect::GroundEffect && !has_position {
+            not_applicable.push((effect, "the log has no height (x, y, z)".to_string()));
+            continue;
+        }
+        if effect == Effect::MotorLag {
+            continue; // dynamic: searched separately
+        }
+        for index in effect.range() {
+            candidate_coefficients.push((effect, index));
+        }
+    }
+    let lag_index = Effect::MotorLag.range().start;
+    let try_lag = options.candidates.contains(&Effect::MotorLag);
+    if try_lag {
+        candidate_coefficients.push((Effect::MotorLag, lag_index));
+    }
+    // Residual and regressor columns at a parameter vector. Motor lag, while not selected, is
+    // screened with a 1-D search of its time constant (column: the change of the predictions
+    // from the present lag to the searched one, per second); once selected its column is the
+    // derivative at the fitted value.
+    let build = |theta: &[f64; model::PARAMETER_COUNT],
+                 coefficients: &[(Effect, usize)],
+                 lag_selected: bool|
+     -> (Vec<f64>, Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>, f64) {
+        let model_now = corrected_model(&base, theta);
+        let y_f = fit.residual(&model_now, &floor);
+        let y_h = heldout.residual(&model_now, &floor);
+        let statics: Vec<(Effect, usize)> = coefficients
+            .iter()
+            .copied()
+            .filter(|(e, _)| *e != Effect::MotorLag || lag_selected)
+            .collect();
+        let mut cf = columns(&fit, &base, theta, &statics, &floor, options.threads);
+        let mut ch = columns(&heldout, &base, theta, &statics, &floor, options.threads);
+        let mut tau_best = theta[lag_index];
+        if !lag_selected && coefficients.iter().any(|(e, _)| *e == Effect::MotorLag) {
+            let reference_f = fit.stack(&fit.predictions(&model_now), &floor);
+            let trial = |tau: f64| -> (f64, Vec<f64>) {
+                let mut moved_theta = *theta;
+                moved_theta[lag_index] = tau;
+                let moved = fit.stack(
+                    &fit.predictions(&corrected_model(&base, &moved_theta)),
+                    &floor,
+                );
+                let column: Vec<f64> = moved
+                    .iter()
+                    .zip(&reference_f)
+                    .map(|(a, b)| (a - b) / tau)
+                    .collect();
+                let xx: f64 = column.iter().map(|v| v * v).sum();
+                let xy: f64 = column.iter().zip(&y_f).map(|(a, b)| a * b).sum();
+                (if xx > 0.0 { xy * xy / xx } else { 0.0 }, column)
+            };
+            let gains = parallel_map(&options.motor_lag_grid_s, options.threads, |&tau| {
+                trial(tau).0
+            });
+            let best = gains
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1.total_cmp(b.1))
+                .map_or(options.motor_lag_grid_s[0], |(i, _)| {
+                    options.motor_lag_grid_s[i]
+                });
+            tau_best = best;
+            let (_, column_f) = trial(best);
+            let mut moved_theta = *theta;
+            moved_theta[lag_index] = best;
+            let reference_h = heldout.stack(&heldout.predictions(&model_now), &floor);
+            let moved_h = heldout.stack(
+                &heldout.predictions(&corrected_model(&base, &moved_theta)),
+                &floor,
+            );
+            let column_h: Vec<f64> = moved_h
+                .iter()
+                .zip(&reference_h)
+                .map(|(a, b)| (a - b) / best)
+                .collect();
+            let position = coefficients
+                .iter()
+                .position(|(e, _)| *e == Effect::MotorLag)
+                .unwrap();
+            cf.insert(position, column_f);
+            ch.insert(position, column_h);
+        }
+        (y_f, y_h, cf, ch, tau_best)
+    };
+    let to_matrix =
+        |cols: &[Vec<f64>], rows: usize| DMatrix::from_fn(rows, cols.len(), |i, j| cols[j][i]);
+    let (y_fit, y_heldout, fit_columns, _, _) = build(&zero, &candidate_coefficients, false);
+    // Drop coefficients the flight does not excite (regressor far below the noise).
+    let rows_fit = y_fit.len() as f64;
+    let mut kept_coefficients = Vec::new();
+    let mut kept_fit = Vec::new();
+    for (coef, col_f) in candidate_coefficients.iter().zip(fit_columns) {
+        let size = coef.0.step() * (col_f.iter().map(|v| v * v).sum::<f64>() / rows_fit).sqrt();
+        if size > 1e-4 && col_f.iter().all(|v| v.is_finite()) {
+            kept_coefficients.push(*coef);
+            kept_fit.push(col_f);
+        }
+    }
+    for &effect in &options.candidates {
+        let present = kept_coefficients.iter().any(|(e, _)| *e == effect);
+        let already = not_applicable.iter().any(|(e, _)| *e == effect);
+        if !present && !already {
+            not_applicable.push((
+                effect,
+                "not excited: its regressor is far below the noise floor in this flight (for wind: no airspeed-dependent force in the model)".to_string(),
+            ));
+        }
+    }
+
+    // Cross-correlations of the declared model's residual with every candidate column.
+    let rows_per_channel = fit.row_count();
+    let mut candidate_correlations = Vec::new();
+    let mut cross = Vec::new();
+    for (j, (effect, index)) in kept_coefficients.iter().enumerate() {
+        let name = format!(
+            "{}.{}",
+            effect.name(),
+            effect.coefficient_names()[index - effect.range().start]
+        );
+        let mut per_channel = [0.0; 6];
+        for (c, value) in per_channel.iter_mut().enumerate() {
+            let slice = c * rows_per_channel..(c + 1) * rows_per_channel;
+            *value = signal::correlation(&y_fit[slice.clone()], &kept_fit[j][slice]);
+            cross.push((name.clone(), CHANNELS[c].to_string(), *value));
+        }
+        candidate_correlations.push((name, per_channel));
+    }
+    cross.sort_by(|a, b| b.2.abs().total_cmp(&a.2.abs()));
+    cross.truncate(8);
+
+    let effects_available: Vec<Effect> = options
+        .candidates
+        .iter()
+        .copied()
+        .filter(|e| kept_coefficients.iter().any(|(k, _)| k == e))
+        .collect();
+    let columns_of = |effect: Effect| -> Vec<usize> {
+        kept_coefficients
+            .iter()
+            .enumerate()
+            .filter(|(_, (e, _))| *e == effect)
+            .map(|(j, _)| j)
+            .collect()
+    };
+    let designs = |theta: &[f64; model::PARAMETER_COUNT], lag_selected: bool| {
+        let (y_f, y_h, cf, ch, tau) = build(theta, &kept_coefficients, lag_selected);
+        let mut df = Design::new(to_matrix(&cf, y_f.len()), DVector::from_vec(y_f));
+        let mut dh = Design::new(to_matrix(&ch, y_h.len()), DVector::from_vec(y_h));
+        let down = df.reweight(&[], &DVector::zeros(0));
+        dh.reweight(&[], &DVector::zeros(0));
+        (df, dh, tau, down)
+    };
+
+    // Forward stepwise selection, re-linearised at the fitted coefficients after every step.
+    let mut theta = zero;
+    let mut selected_effects: Vec<Effect> = Vec::new();
+    let mut ambiguous: Vec<Vec<Effect>> = Vec::new();
+    let mut verdicts: Vec<CandidateVerdict> = Vec::new();
+    let mut nested_notes: Vec<String> = Vec::new();
+    let mut step = 0;
+    let (mut design_fit, mut design_heldout, mut lag_tau, mut robust_downweighted) =
+        designs(&theta, false);
+    loop {
+        step += 1;
+        // Columns of ambiguous groups stay in as nuisance: what they explain is not given to
+        // another candidate.
+        let current: Vec<usize> = selected_effects
+            .iter()
+            .chain(ambiguous.iter().flatten())
+            .flat_map(|e| columns_of(*e))
+            .collect();
+        let fit0 = design_fit.fit(&current);
+        let heldout0 = design_heldout.rss_of(&current, &fit0.theta);
+        let n = design_fit.effective_rows();
+        let mut results = Vec::new();
+        for &effect in &effects_available {
+            if selected_effects.contains(&effect) || ambiguous.iter().any(|g| g.contains(&effect)) {
+                continue;
+            }
+            let own = columns_of(effect);
+            let trial: Vec<usize> = current.iter().chain(&own).copied().collect();
+            let fit1 = design_fit.fit(&trial);
+            let k = (fit1.rank.saturating_sub(fit0.rank)).max(1) as f64;
+            let dof = (n - fit1.rank as f64).max(1.0);
+            let f = ((fit0.rss - fit1.rss) / k) / (fit1.rss / dof).max(1e-300);
+            let p = select::f_p_value(f, k, dof);
+            let delta_bic = n * (fit1.rss / fit0.rss).ln() + k * n.ln();
+            let heldout1 = design_heldout.rss_of(&trial, &fit1.theta);
+            let improvement = 1.0 - heldout1 / heldout0.max(1e-300);
+            let offset = current.len();
+            let (sign_ok, sign_note) = sign_check(effect, &own, &fit1, offset, &theta, &fit, &base);
+            let passed = p < options.alpha
+                && delta_bic < 0.0
+                && improvement > options.heldout_min_improvement
+                && sign_ok;
+            let mut note = Vec::new();
+            if p >= options.alpha {
+                note.push(format!("F-test p = {p:.3} >= {}", options.alpha));
+            }
+            if delta_bic >= 0.0 {
+                note.push(format!("BIC rises by {delta_bic:.1}"));
+            }
+            if improvement <= options.heldout_min_improvement {
+                note.push(format!(
+                    "held-out RSS changes by {:.3} % (needs a fall > {:.2} %)",
+                    -100.0 * improvement,
+                    100.0 * options.heldout_min_improvement
+                ));
+            }
+            if !sign_ok {
+                note.push(sign_note);
+            }
+            results.push(CandidateVerdict {
+                effect,
+                step,
+                f_statistic: f,
+                p_value: p,
+                delta_bic,
+                heldout_improvement: improvement,
+                sign_ok,
+                passed,
+                note: note.join("; "),
+            });
+        }
+        let mut passing: Vec<&CandidateVerdict> = results.iter().filter(|r| r.passed).collect();
+        passing.sort_by(|a, b| b.f_statistic.total_cmp(&a.f_statistic));
+        for r in &results {
+            verdicts.retain(|v| v.effect != r.effect);
+            verdicts.push(r.clone());
+        }
+        let Some(mut best) = passing.first().map(|b| b.effect) else {
+            break;
+        };
+        // Collinear passing candidates: the data cannot tell them apart when neither adds
+        // significantly on top of the other. Then a nested explanation with fewer
+        // coefficients is taken (the larger one's extra terms are not significant); two of
+        // the same size are reported as ambiguous and neither is taken.
+        let adds = |a: &[usize], on: &[usize]| -> bool {
+            let base_cols: Vec<usize> = current.iter().chain(on).copied().collect();
+            let both: Vec<usize> = base_cols.iter().chain(a).copied().collect();
+            let (f0, f1) = (design_fit.fit(&base_cols), design_fit.fit(&both));
+            let k = (f1.rank.saturating_sub(f0.rank)).max(1) as f64;
+            let dof = (n - f1.rank as f64).max(1.0);
+            let f = ((f0.rss - f1.rss) / k) / (f1.rss / dof).max(1e-300);
+            let delta_bic = n * (f1.rss / f0.rss).ln() + k * n.ln();
+            select::f_p_value(f, k, dof) < options.alpha && delta_bic < 0.0
+        };
+        let mut group = vec![best];
+        for other in passing.iter().skip(1) {
+            let (best_columns, other_columns) = (columns_of(best), columns_of(other.effect));
+            let rho = design_fit.canonical_correlation(&best_columns, &other_columns, &current);
+            if rho <= options.collinearity_threshold || adds(&best_columns, &other_columns) {
+                continue;
+            }
+            if !adds(&other_columns, &best_columns) && other_columns.len() != best_columns.len() {
+                let smaller = if other_columns.len() < best_columns.len() {
+                    other.effect
+                } else {
+                    best
+                };
+                let larger = if smaller == best { other.effect } else { best };
+                nested_notes.push(format!(
+                    "{} and {} explain the same residual (canonical correlation {rho:.3}); the extra terms of {} are not significant, so the smaller {} is taken",
+                    best.name(), other.effect.name(), larger.name(), smaller.name()
+                ));
+                best = smaller;
+                continue;
+            }
+            group.push(other.effect);
+        }
+        if group.len() > 1 {
+            ambiguous.push(group);
+            continue;
+        }
+        selected_effects.push(best);
+        // Gauss-Newton on the accepted coefficients through the full model, then every
+        // candidate column again at the new point.
+        let chosen: Vec<usize> = selected_effects
+            .iter()
+            .flat_map(|e| columns_of(*e))
+            .collect();
+        let coefficients: Vec<(Effect, usize)> =
+            chosen.iter().map(|&c| kept_coefficients[c]).collect();
+        let lag_selected = selected_effects.contains(&Effect::MotorLag);
+        if best == Effect::MotorLag {
+            theta[lag_index] = lag_tau;
+        }
+        for _ in 0..options.gauss_newton_iterations.max(1) {
+            let (y_f, _, cf, _, _) = build(&theta, &coefficients, lag_selected);
+            let mut design = Design::new(to_matrix(&cf, y_f.len()), DVector::from_vec(y_f));
+            design.reweight(&[], &DVector::zeros(0));
+            let all: Vec<usize> = (0..cf.len()).collect();
+            let first = design.fit(&all);
+            design.reweight(&all, &first.theta);
+            let increment = design.fit(&all);
+            for (j, (_, index)) in coefficients.iter().enumerate() {
+                theta[*index] += increment.theta[j];
+            }
+            theta[lag_index] = theta[lag_index].max(0.0);
+        }
+        (design_fit, design_heldout, lag_tau, robust_downweighted) = designs(&theta, lag_selected);
+        let _ = lag_tau;
+    }
+
+    // Intervals from the final linearisation (all accepted effects together).
+    let mut selected = Vec::new();
+    if !selected_effects.is_empty() {
+        let chosen: Vec<usize> = selected_effects
+            .iter()
+            .flat_map(|e| columns_of(*e))
+            .collect();
+        let coefficients: Vec<(Effect, usize)> =
+            chosen.iter().map(|&c| kept_coefficients[c]).collect();
+        let mut last_fit = design_fit.fit(&chosen);
+        last_fit.covariance *=
+            autocorrelation_inflation(&design_fit.residual(&chosen, &last_fit.theta), 6);
+        let dof = (design_fit.effective_rows() - last_fit.rank as f64).max(1.0);
+        let t = select::t_975(dof);
+        for &effect in &selected_effects {
+            let verdict = verdicts.iter().find(|v| v.effect == effect).cloned();
+            let mut coefs = Vec::new();
+            let mut ci = Vec::new();
+            let mut own = Vec::new();
+            for (j, (e, index)) in coefficients.iter().enumerate() {
+                if *e != effect {
+                    continue;
+                }
+                own.push(chosen[j]);
+                let name = effect.coefficient_names()[index - effect.range().start].to_string();
+                let half = t * last_fit.covariance[(j, j)].max(0.0).sqrt();
+                let value = theta[*index] + last_fit.theta[j];
+                coefs.push((name.clone(), value));
+                ci.push((name, value - half, value + half));
+            }
+            let others: Vec<usize> = chosen
+                .iter()
+                .copied()
+                .filter(|c| !own.contains(c))
+                .collect();
+            let vif = if others.is_empty() {
+                design_fit.max_vif(&own)
+            } else {
+                let rho = design_fit.canonical_correlation(&own, &others, &[]);
+                (1.0 / (1.0 - rho * rho).max(1e-12)).max(design_fit.max_vif(&own))
+            };
+            let v = verdict.unwrap();
+            selected.push(Selected {
+                effect,
+                coefficients: coefs,
+                ci95: ci,
+                f_statistic: v.f_statistic,
+                p_value: v.p_value,
+                delta_bic: v.delta_bic,
+                heldout_improvement: v.heldout_improvement,
+                max_vif: vif,
+            });
+        }
+    }
+
+    // The corrected preset: written, read back, built and re-run.
+    let (corrected_preset, corrected_notes) =
+        report::corrected_preset(preset, &theta, &selected_effects, &base)?;
+    let reloaded = Preset::from_toml_str(&corrected_preset.to_toml_string(), "corrected preset")?;
+    let rebuilt = reloaded.build()?;
+    let mut inputs_only = zero;
+    for index in Effect::Wind
+        .range()
+        .chain(Effect::MotorLag.range())
+        .chain(Effect::BatterySag.range())
+    {
+        inputs_only[index] = theta[index];
+    }
+    let mut after_model = corrected_model(&rebuilt.airframe, &inputs_only);
+    if selected_effects.contains(&Effect::ImuBias) {
+        // The preset's imu_bias carries the offset; the prediction of an accelerometer adds it.
+        after_model.accel_bias_m_s2 =
+            nalgebra::Vector3::from(reloaded.effects.imu_bias.accel_bias_m_s2)
+                - nalgebra::Vector3::from(preset.effects.imu_bias.accel_bias_m_s2)
+                + declared.accel_bias_m_s2;
+    }
+    let before = metrics(&heldout, &declared, options);
+    let after = metrics(&heldout, &after_model, options);
+
+    let refused = selected.is_empty();
+    let weighted_rms: f64 =
+        (y_heldout.iter().map(|v| v * v).sum::<f64>() / y_heldout.len() as f64).sqrt();
+    let refusal_reason = refused.then(|| {
+        let ratio: Vec<String> = (0..6)
+            .map(|c| format!("{} {:.2}", CHANNELS[c], before.rmse[c] / floor[c]))
+            .collect();
+        let lb: Vec<String> = (0..6)
+            .map(|c| format!("{} {:.3}", CHANNELS[c], before.ljung_box_p[c]))
+            .collect();
+        let top: Vec<String> = cross
+            .iter()
+            .take(3)
+            .map(|(n, c, r)| format!("{n} vs {c}: {r:.3}"))
+            .collect();
+        format!(
+            "no candidate explains the residual: held-out residual RMS / noise floor per channel: {} (all channels together {:.2}); Ljung-Box p-values: {}; largest cross-correlations with the candidates: {}",
+            ratio.join(", "),
+            weighted_rms,
+            lb.join(", "),
+            top.join(", ")
+        )
+    });
+
+    // Plot series: the first held-out segment.
+    let seg = &heldout.segments[0];
+    let rows = &heldout.rows[0];
+    let pb = {
+        let mut p = seg.predict_raw(&declared);
+        p.iter_mut().for_each(|c| heldout.filter.apply(c));
+        p
+    };
+    let pa = {
+        let mut p = seg.predict_raw(&after_model);
+        p.iter_mut().for_each(|c| heldout.filter.apply(c));
+        p
+    };
+    let plot_time_s: Vec<f64> = rows
+        .iter()
+        .map(|&k| seg.time_s[k] - seg.time_s[0])
+        .collect();
+    let plot_before = std::array::from_fn(|c| {
+        rows.iter()
+            .map(|&k| heldout.measured[0][c][k] - pb[c][k])
+            .collect()
+    });
+    let plot_after = std::array::from_fn(|c| {
+        rows.iter()
+            .map(|&k| heldout.measured[0][c][k] - pa[c][k])
+            .collect()
+    });
+
+    let describe = |p: &Prepared| {
+        p.segments
+            .iter()
+            .map(|s| (s.source.clone(), s.time_s[0], *s.time_s.last().unwrap()))
+            .collect::<Vec<_>>()
+    };
+    let rotor_outliers = fit_logs
+        .iter()
+        .chain(heldout_logs)
+        .map(|l| l.rotor_outliers)
+        .sum();
+    Ok(Analysis {
+        airframe: preset.name.clone(),
+        fit_segments: describe(&fit),
+        heldout_segments: describe(&heldout),
+        fit_rows: fit.row_count(),
+        heldout_rows: heldout.row_count(),
+        decimation,
+        cutoff_hz: options.cutoff_hz,
+        noise_floor: floor,
+        selected,
+        ambiguous,
+        verdicts,
+        not_applicable,
+        refused,
+        refusal_reason,
+        notes: nested_notes,
+        cross_correlations: cross,
+        before,
+        after,
+        theta,
+        corrected_preset,
+        corrected_notes,
+        rotor_outliers,
+        residual_outliers: fit_outliers + heldout_outliers,
+        robust_downweighted,
+        plot_time_s,
+        plot_before,
+        plot_after,
+        candidate_correlations,
+        elapsed_s: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// The physically expected sign of an effect's fitted coefficients and its 95 % interval.
+#[allow(clippy::too_many_arguments)]
+fn sign_check(
+    effect: Effect,
+    own: &[usize],
+    fit: &select::SubsetFit,
+    offset: usize,
+    theta: &[f64; model::PARAMETER_COUNT],
+    prepared: &Prepared,
+    base: &crate::airframe::Airframe,
+) -> (bool, String) {
+    let dof = (fit.columns.len() as f64 * 10.0).max(1e3);
+    let t = select::t_975(dof);
+    // The fitted increment plus the value at which the columns were linearised.
+    let value = |j: usize| fit.theta[offset + j] + theta[effect.range().start + j];
+    let half = |j: usize| t * fit.covariance[(offset + j, offset + j)].max(0.0).sqrt();
+    if effect == Effect::MotorLag {
+        // A lag shorter than one sample cannot be told from smoothing the speeds' noise.
+        let dt = prepared.segments.first().map_or(0.0, |s| s.dt_s);
+        if value(0) - half(0) <= dt {
+            return (
+                false,
+                format!(
+                    "time constant {:.4} +- {:.4} s not resolved above one sample ({dt:.4} s)",
+                    value(0),
+                    half(0)
+                ),
+            );
+        }
+        return (true, String::new());
+    }
+    match effect.expected_sign() {
+        ExpectedSign::Positive => {
+            let significant_negative = (0..own.len()).any(|j| value(j) + half(j) < 0.0);
+            let significant_positive = (0..own.len()).any(|j| value(j) - half(j) > 0.0);
+            if significant_negative {
+                (
+                    false,
+                    "a coefficient is significantly negative (unphysical)".into(),
+                )
+            } else if !significant_positive {
+                (false, "the 95 % interval includes zero".into())
+            } else {
+                (true, String::new())
+            }
+        }
+        ExpectedSign::ThrustLoss => {
+            // Thrust-ratio change at the median advance ratio seen by the rotors.
+            let j = median_advance_ratio(prepared, base);
+            let g = [j, j * j];
+            let mut mean = 0.0;
+            let mut var = 0.0;
+            for a in 0..own.len().min(2) {
+                mean += g[a] * value(a);
+                for b in 0..own.len().min(2) {
+                    var += g[a] * g[b] * fit.covariance[(offset + a, offset + b)];
+                }
+            }
+            let half = t * var.max(0.0).sqrt();
+            if mean + half < 0.0 {
+                (true, String::new())
+            } else {
+                (
+                    false,
+                    format!("thrust ratio change at J = {j:.2} is {mean:.4} +- {half:.4}: not a significant loss"),
+                )
+            }
+        }
+        ExpectedSign::Any => {
+            // Joint interval: Wald statistic of the effect's coefficients against chi^2 95 %.
+            let k = own.len();
+            let cov = DMatrix::from_fn(k, k, |a, b| fit.covariance[(offset + a, offset + b)]);
+            let th = DVector::from_fn(k, |a, _| value(a));
+            let wald = cov
+                .clone()
+                .pseudo_inverse(1e-14 * cov.amax().max(1e-300))
+                .map(|inv| (th.transpose() * inv * &th)[(0, 0)])
+                .unwrap_or(0.0);
+            let critical = statrs::distribution::ChiSquared::new(k as f64)
+                .map(|d| statrs::distribution::ContinuousCDF::inverse_cdf(&d, 0.95))
+                .unwrap_or(3.84);
+            if wald > critical {
+                (true, String::new())
+            } else {
+                (false, "the joint 95 % region includes zero".into())
+            }
+        }
+    }
+}
+
+fn median_advance_ratio(prepared: &Prepared, base: &crate::airframe::Airframe) -> f64 {
+    let mut values = Vec::new();
+    for (segment, rows) in prepared.segments.iter().zip(&prepared.rows) {
+        for &k in rows {
+            let state = &segment.states[k];
+            for (rotor, w) in base.rotors.iter().zip(&segment.speeds[k]) {
+                let hub = state.velocity_body_m_s
+                    + state.angular_velocity_body_rad_s.cross(&rotor.position_m);
+                let j = crate::airframe::advance_ratio(hub.dot(&rotor.axis), *w, rotor.diameter_m);
+                if j.abs() > 0.05 {
+                    values.push(j);
+                }
+            }
+        }
+    }
+    crate::flight_log::median(&mut values)
+}
+
+/// Variance inflation for residual autocorrelation: `(1 + 2 sum rho_k)` over the first lags
+/// of each channel's block (at least 1).
+fn autocorrelation_inflation(residual: &DVector<f64>, channels: usize) -> f64 {
+    let n = residual.len() / channels.max(1);
+    let mut worst: f64 = 1.0;
+    for c in 0..channels {
+        let x = &residual.as_slice()[c * n..(c + 1) * n];
+        let mean = x.iter().sum::<f64>() / n.max(1) as f64;
+        let c0: f64 = x.iter().map(|v| (v - mean).powi(2)).sum();
+        if c0 <= 0.0 {
+            continue;
+        }
+        let mut factor = 1.0;
+        for lag in 1..=5.min(n.saturating_sub(1)) {
+            let ck: f64 = (lag..n).map(|k| (x[k] - mean) * (x[k - lag] - mean)).sum();
+            factor += 2.0 * (ck / c0) * (1.0 - lag as f64 / 6.0);
+        }
+        worst = worst.max(factor);
+    }
+    worst
+}
+
+/// Held-out error metrics of a model.
+fn metrics(prepared: &Prepared, model: &CorrectedModel, options: &Options) -> Metrics {
+    let predicted = prepared.predictions(model);
+    let mut m = Metrics::default();
+    for c in 0..6 {
+        let mut residual = Vec::new();
+        let mut measured = Vec::new();
+        for (s, rows) in prepared.rows.iter().enumerate() {
+            for &k in rows {
+                residual.push(prepared.measured[s][c][k] - predicted[s][c][k]);
+                measured.push(prepared.measured[s][c][k]);
+            }
+        }
+        let n = residual.len().max(1) as f64;
+        let sse: f64 = residual.iter().map(|r| r * r).sum();
+        let mean = measured.iter().sum::<f64>() / n;
+        let sst: f64 = measured.iter().map(|v| (v - mean).powi(2)).sum();
+        m.rmse[c] = (sse / n).sqrt();
+        m.fit_percent[c] = if sst > 0.0 {
+            100.0 * (1.0 - (sse / sst).sqrt())
+        } else {
+            f64::NAN
+        };
+        m.ljung_box_p[c] = signal::ljung_box(&residual, 20).1;
+    }
+    let (v, w, count) = simulation_error(prepared, model, options.simulation_window_s);
+    m.simulation_velocity_rmse_m_s = v;
+    m.simulation_rate_rmse_rad_s = w;
+    m.simulation_windows = count;
+    m
+}
+
+/// Short simulations restarted from the logged state every second: RMS of the world velocity
+/// and body-rate errors at the end of each window.
+fn simulation_error(
+    prepared: &Prepared,
+    model: &CorrectedModel,
+    window_s: f64,
+) -> (f64, f64, usize) {
+    let mut sv = 0.0;
+    let mut sw = 0.0;
+    let mut count = 0;
+    for segment in &prepared.segments {
+        let speeds = segment.effective_speeds(model);
+        let dt = segment.dt_s;
+        let length = (window_s / dt).round().max(1.0) as usize;
+        let every = ((1.0 / dt).round() as usize).max(length);
+        let mut start = every / 2;
+        while start + length < segment.len() {
+            if !segment.in_flight[start..=start + length].iter().all(|f| *f) {
+                start += every;
+                continue;
+            }
+            let mut vehicle = model.vehicle.clone();
+            vehicle.state = segment.states[start];
+            vehicle.on_ground = false;
+            let mut inputs = PlantInputsBuf::new(model);
+            for k in start..start + length {
+                let w: Vec<f64> = speeds[k]
+                    .iter()
+                    .zip(&speeds[k + 1])
+                    .map(|(a, b)| 0.5 * (a + b))
+                    .collect();
+                inputs.set(w);
+                vehicle.advance(&inputs.0, segment.time_s[k + 1] - segment.time_s[k], 1e-3);
+            }
+            let end = &segment.states[start + length];
+            let dv = vehicle.state.velocity_world_m_s() - end.velocity_world_m_s();
+            let dw = vehicle.state.angular_velocity_body_rad_s - end.angular_velocity_body_rad_s;
+            sv += dv.norm_squared();
+            sw += dw.norm_squared();
+            count += 1;
+            start += every;
+        }
+    }
+    if count == 0 {
+        return (f64::NAN, f64::NAN, 0);
+    }
+    (
+        (sv / count as f64).sqrt(),
+        (sw / count as f64).sqrt(),
+        count,
+    )
+}
+
+struct PlantInputsBuf(crate::dynamics::PlantInputs);
+impl PlantInputsBuf {
+    fn new(model: &CorrectedModel) -> Self {
+        PlantInputsBuf(crate::dynamics::PlantInputs {
+            rotor_speeds_rad_s: Vec::new(),
+            wind_world_m_s: model.wind_world_m_s,
+        })
+    }
+    fn set(&mut self, w: Vec<f64>) {
+        self.0.rotor_speeds_rad_s = w;
+    }
+}
+
+/// Command-line arguments of `multirotor residual`.
+#[derive(Debug, Clone)]
+pub struct ResidualArgs {
+    pub logs: Vec<PathBuf>,
+    pub heldout_logs: Vec<PathBuf>,
+    pub mapping: Option<PathBuf>,
+    pub airframe: String,
+    pub out: PathBuf,
+    pub options: Options,
+}
+
+/// Reads the logs, analyses them and writes the report; nothing is written on failure.
+pub fn run(args: &ResidualArgs) -> Result<Analysis, AnalysisError> {
+    let mapping = match &args.mapping {
+        Some(path) => Some(Mapping::from_file(path)?),
+        None => None,
+    };
+    let read = |paths: &[PathBuf]| -> Result<Vec<FlightLog>, AnalysisError> {
+        paths
+            .iter()
+            .map(|p| FlightLog::read(p, mapping.as_ref()).map_err(AnalysisError::from))
+            .collect()
+    };
+    if args.logs.is_empty() {
+        return Err(AnalysisError::Input("no --log given".into()));
+    }
+    let fit_logs = read(&args.logs)?;
+    let heldout_logs = read(&args.heldout_logs)?;
+    let preset = Preset::load(&args.airframe)?;
+    let analysis = analyse(&preset, &fit_logs, &heldout_logs, &args.options)?;
+    report::write(&analysis, &args.out, &args.logs, &args.heldout_logs)?;
+    Ok(analysis)
+}
+
+/// Where the measured data is: `MULTIROTOR_DATA_DIR` or `../shared/data` from the crate root.
+pub fn data_dir() -> PathBuf {
+    std::env::var_os("MULTIROTOR_DATA_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data"))
+}

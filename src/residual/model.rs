@@ -1,0 +1,402 @@
+//! The candidate library: each named effect as a set of coefficients of the model's own
+//! equations, the corrected model they define, and the predictions the analysis compares
+//! with the log.
+//!
+//! A candidate's regressor columns are the derivatives of the model's predictions (body
+//! specific force, angular acceleration) with respect to the effect's coefficients, taken
+//! through the physics core itself (`Multirotor::evaluate` with the coefficient moved): for
+//! the effects linear in their coefficient (rotor drag, induced inflow, parasitic drag, IMU
+//! bias, thrust/mass/inertia/cg corrections to first order) that *is* the regressor of the
+//! equation with the coefficient factored out; the non-linear ones (ground effect, advance
+//! ratio, wind, motor lag) are re-linearised at the fitted value by Gauss-Newton steps.
+
+use crate::airframe::Airframe;
+use crate::dynamics::{Multirotor, PlantInputs, RigidBodyState};
+use crate::flight_log::FlightLog;
+use nalgebra::{UnitQuaternion, Vector3};
+
+/// The six compared channels and their units.
+pub const CHANNELS: [&str; 6] = ["ax", "ay", "az", "p_dot", "q_dot", "r_dot"];
+pub const CHANNEL_UNITS: [&str; 6] = ["m/s^2", "m/s^2", "m/s^2", "rad/s^2", "rad/s^2", "rad/s^2"];
+
+/// The named candidate effects.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Effect {
+    RotorDrag,
+    InducedInflow,
+    AdvanceRatio,
+    ParasiticDrag,
+    GroundEffect,
+    ThrustCoefficientError,
+    MassError,
+    InertiaError,
+    CgOffset,
+    Wind,
+    ImuBias,
+    MotorLag,
+    BatterySag,
+}
+
+/// What sign the physics allows for an effect's coefficients.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExpectedSign {
+    /// Every coefficient that differs from zero must be positive.
+    Positive,
+    /// The thrust ratio change `c1 J + c2 J^2` at the observed advance ratios must be a loss.
+    ThrustLoss,
+    /// Either sign (corrections of declared numbers, offsets, wind).
+    Any,
+}
+
+/// Number of coefficients of the whole library.
+pub const PARAMETER_COUNT: usize = 24;
+
+impl Effect {
+    pub const ALL: [Effect; 13] = [
+        Effect::RotorDrag,
+        Effect::InducedInflow,
+        Effect::AdvanceRatio,
+        Effect::ParasiticDrag,
+        Effect::GroundEffect,
+        Effect::ThrustCoefficientError,
+        Effect::MassError,
+        Effect::InertiaError,
+        Effect::CgOffset,
+        Effect::Wind,
+        Effect::ImuBias,
+        Effect::MotorLag,
+        Effect::BatterySag,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Effect::RotorDrag => "rotor_drag",
+            Effect::InducedInflow => "induced_inflow",
+            Effect::AdvanceRatio => "advance_ratio",
+            Effect::ParasiticDrag => "parasitic_drag",
+            Effect::GroundEffect => "ground_effect",
+            Effect::ThrustCoefficientError => "thrust_coefficient_error",
+            Effect::MassError => "mass_error",
+            Effect::InertiaError => "inertia_error",
+            Effect::CgOffset => "cg_offset",
+            Effect::Wind => "wind",
+            Effect::ImuBias => "imu_bias",
+            Effect::MotorLag => "motor_lag",
+            Effect::BatterySag => "battery_sag",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Effect> {
+        Effect::ALL.into_iter().find(|e| e.name() == name)
+    }
+
+    /// Coefficient names with units, in the order of [`Effect::range`].
+    pub fn coefficient_names(self) -> &'static [&'static str] {
+        match self {
+            Effect::RotorDrag => &["coefficient_kg"],
+            Effect::InducedInflow => &["coefficient_kg"],
+            Effect::AdvanceRatio => &["ct_ratio_linear", "ct_ratio_quadratic"],
+            Effect::ParasiticDrag => &["area_x_m2", "area_y_m2", "area_z_m2"],
+            Effect::GroundEffect => &["coefficient"],
+            Effect::ThrustCoefficientError => &["relative_error"],
+            Effect::MassError => &["relative_error"],
+            Effect::InertiaError => &[
+                "relative_error_xx",
+                "relative_error_yy",
+                "relative_error_zz",
+            ],
+            Effect::CgOffset => &["x_m", "y_m", "z_m"],
+            Effect::Wind => &["x_m_s", "y_m_s", "z_m_s"],
+            Effect::ImuBias => &["accel_x_m_s2", "accel_y_m_s2", "accel_z_m_s2"],
+            Effect::MotorLag => &["time_constant_s"],
+            Effect::BatterySag => &["speed_per_relative_voltage"],
+        }
+    }
+
+    /// Indices of the effect's coefficients in the library's parameter vector.
+    pub fn range(self) -> std::ops::Range<usize> {
+        let start = match self {
+            Effect::RotorDrag => 0,
+            Effect::InducedInflow => 1,
+            Effect::AdvanceRatio => 2,
+            Effect::ParasiticDrag => 4,
+            Effect::GroundEffect => 7,
+            Effect::ThrustCoefficientError => 8,
+            Effect::MassError => 9,
+            Effect::InertiaError => 10,
+            Effect::CgOffset => 13,
+            Effect::Wind => 16,
+            Effect::ImuBias => 19,
+            Effect::MotorLag => 22,
+            Effect::BatterySag => 23,
+        };
+        start..start + self.coefficient_names().len()
+    }
+
+    /// Step for the derivative of the predictions (a typical size of the coefficient).
+    pub fn step(self) -> f64 {
+        match self {
+            Effect::RotorDrag | Effect::InducedInflow => 1e-6,
+            Effect::AdvanceRatio => 0.05,
+            Effect::ParasiticDrag => 1e-3,
+            Effect::GroundEffect => 0.05,
+            Effect::ThrustCoefficientError | Effect::MassError | Effect::InertiaError => 0.01,
+            Effect::CgOffset => 1e-3,
+            Effect::Wind => 0.1,
+            Effect::ImuBias => 0.1,
+            Effect::MotorLag => 2e-3,
+            Effect::BatterySag => 0.1,
+        }
+    }
+
+    pub fn expected_sign(self) -> ExpectedSign {
+        match self {
+            Effect::RotorDrag
+            | Effect::InducedInflow
+            | Effect::ParasiticDrag
+            | Effect::GroundEffect
+            | Effect::MotorLag
+            | Effect::BatterySag => ExpectedSign::Positive,
+            Effect::AdvanceRatio => ExpectedSign::ThrustLoss,
+            _ => ExpectedSign::Any,
+        }
+    }
+
+    /// What the effect is, for the report.
+    pub fn description(self) -> &'static str {
+        match self {
+            Effect::RotorDrag => "H-force -k W v_inplane per rotor (effects.rotor_drag)",
+            Effect::InducedInflow => "thrust loss -k W v_axial per rotor (effects.induced_inflow)",
+            Effect::AdvanceRatio => "thrust ratio 1 + c1 J + c2 J^2 (effects.advance_ratio)",
+            Effect::ParasiticDrag => "-1/2 rho f_k |v| v_k (effects.parasitic_drag)",
+            Effect::GroundEffect => "T / (1 - k (R/4h)^2) (effects.ground_effect)",
+            Effect::ThrustCoefficientError => "every b scaled by (1 + e) (propeller.thrust_coefficient_n_s2)",
+            Effect::MassError => "mass scaled by (1 + e) (body.mass_kg)",
+            Effect::InertiaError => "I_xx, I_yy, I_zz scaled by (1 + e_k) (body.inertia_*)",
+            Effect::CgOffset => "centre of mass moved by c from the rotor origin (body.cg_offset_m)",
+            Effect::Wind => "constant wind, world frame (the FMU's wind input)",
+            Effect::ImuBias => "constant accelerometer offset (effects.imu_bias.accel_bias_m_s2)",
+            Effect::MotorLag => "logged rotor speed leads the true one by a first-order lag tau (motor.motor_inertia_kg_m2)",
+            Effect::BatterySag => "rotor speed scales with (1 + k (vbat - vref)/vref): speeds derived at a nominal voltage",
+        }
+    }
+}
+
+/// The declared model with the library's corrections applied.
+#[derive(Debug, Clone)]
+pub struct CorrectedModel {
+    pub vehicle: Multirotor,
+    pub wind_world_m_s: Vector3<f64>,
+    pub accel_bias_m_s2: Vector3<f64>,
+    pub motor_lag_s: f64,
+    pub battery_sag: f64,
+}
+
+/// Builds the corrected model: `theta` holds every coefficient of the library, as a correction
+/// added to the declared value (0 = the declared model).
+pub fn corrected_model(base: &Airframe, theta: &[f64; PARAMETER_COUNT]) -> CorrectedModel {
+    let mut airframe = base.clone();
+    let e = &mut airframe.effects;
+    let add = |enabled: &mut bool, value: &mut f64, delta: f64| {
+        if delta != 0.0 {
+            if !*enabled {
+                *value = 0.0;
+            }
+            *enabled = true;
+            *value += delta;
+        }
+    };
+    add(
+        &mut e.rotor_drag.enabled,
+        &mut e.rotor_drag.coefficient_kg,
+        theta[0],
+    );
+    add(
+        &mut e.induced_inflow.enabled,
+        &mut e.induced_inflow.coefficient_kg,
+        theta[1],
+    );
+    if theta[2] != 0.0 || theta[3] != 0.0 {
+        if !e.advance_ratio.enabled {
+            e.advance_ratio.ct_ratio_linear = 0.0;
+            e.advance_ratio.ct_ratio_quadratic = 0.0;
+        }
+        e.advance_ratio.enabled = true;
+        e.advance_ratio.ct_ratio_linear += theta[2];
+        e.advance_ratio.ct_ratio_quadratic += theta[3];
+    }
+    if theta[4..7].iter().any(|v| *v != 0.0) {
+        if !e.parasitic_drag.enabled {
+            e.parasitic_drag.area_m2 = [0.0; 3];
+        }
+        e.parasitic_drag.enabled = true;
+        for k in 0..3 {
+            e.parasitic_drag.area_m2[k] += theta[4 + k];
+        }
+    }
+    add(
+        &mut e.ground_effect.enabled,
+        &mut e.ground_effect.coefficient,
+        theta[7],
+    );
+    for rotor in &mut airframe.rotors {
+        rotor.thrust_coefficient_n_s2 *= 1.0 + theta[8];
+        rotor.position_m -= Vector3::new(theta[13], theta[14], theta[15]);
+    }
+    airframe.mass_kg *= 1.0 + theta[9];
+    for k in 0..3 {
+        airframe.inertia_kg_m2[(k, k)] *= 1.0 + theta[10 + k];
+    }
+    if let Some(inverse) = airframe.inertia_kg_m2.try_inverse() {
+        airframe.inertia_inverse = inverse;
+    }
+    let state = RigidBodyState {
+        position_m: Vector3::new(0.0, 0.0, 1.0),
+        ..Default::default()
+    };
+    CorrectedModel {
+        vehicle: Multirotor::new(airframe, state),
+        wind_world_m_s: Vector3::new(theta[16], theta[17], theta[18]),
+        accel_bias_m_s2: Vector3::new(theta[19], theta[20], theta[21]),
+        motor_lag_s: theta[22],
+        battery_sag: theta[23],
+    }
+}
+
+/// A contiguous piece of one log, prepared for prediction.
+#[derive(Debug, Clone)]
+pub struct Segment {
+    /// Which log (file name) and which samples of it.
+    pub source: String,
+    pub first_sample: usize,
+    pub time_s: Vec<f64>,
+    pub dt_s: f64,
+    pub states: Vec<RigidBodyState>,
+    pub speeds: Vec<Vec<f64>>,
+    pub vbat_v: Option<Vec<f64>>,
+    /// Reference voltage of the battery-sag candidate (3.7 V per cell).
+    pub vbat_reference_v: f64,
+    /// Raw measured channels: accelerometer and the centred derivative of the gyro.
+    pub measured_raw: [Vec<f64>; 6],
+    pub gyro_raw: [Vec<f64>; 3],
+    /// Samples usable for the equation error (in flight).
+    pub in_flight: Vec<bool>,
+    pub has_position: bool,
+}
+
+impl Segment {
+    pub fn from_log(log: &FlightLog, range: std::ops::Range<usize>) -> Segment {
+        let part = log.slice(range.clone());
+        let n = part.len();
+        let dt = part.sample_interval_s();
+        let mut states = Vec::with_capacity(n);
+        for k in 0..n {
+            let q = part.attitude[k];
+            let attitude =
+                UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]));
+            let v_world = Vector3::from(part.velocity_world_m_s[k]);
+            let position = part
+                .position_m
+                .as_ref()
+                .map_or(Vector3::new(0.0, 0.0, 100.0), |p| Vector3::from(p[k]));
+            states.push(RigidBodyState {
+                position_m: position,
+                attitude,
+                velocity_body_m_s: attitude.inverse() * v_world,
+                angular_velocity_body_rad_s: Vector3::from(part.gyro_rad_s[k]),
+            });
+        }
+        let gyro_raw: [Vec<f64>; 3] =
+            std::array::from_fn(|a| part.gyro_rad_s.iter().map(|g| g[a]).collect());
+        let measured_raw: [Vec<f64>; 6] = std::array::from_fn(|c| {
+            if c < 3 {
+                part.accel_m_s2.iter().map(|a| a[c]).collect()
+            } else {
+                super::signal::central_difference(&gyro_raw[c - 3], dt)
+            }
+        });
+        let in_flight = (0..n)
+            .map(|k| states[k].position_m.z > 0.01 && part.accel_m_s2[k][2] > 0.3 * 9.81)
+            .collect();
+        // 3.7 V per cell, the cells counted from the whole log's mean voltage.
+        let vbat_reference_v = log.vbat_v.as_ref().map_or(0.0, |v| {
+            super::synthetic::vbat_reference(v.iter().sum::<f64>() / v.len().max(1) as f64)
+        });
+        Segment {
+            source: log.source.clone(),
+            first_sample: range.start,
+            time_s: part.time_s.clone(),
+            dt_s: dt,
+            states,
+            speeds: part.rotor_speeds_rad_s.clone(),
+            vbat_v: part.vbat_v.clone(),
+            vbat_reference_v,
+            measured_raw,
+            gyro_raw,
+            in_flight,
+            has_position: log.position_m.is_some(),
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.time_s.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.time_s.is_empty()
+    }
+
+    /// Rotor speeds the corrected model sees: battery-sag scaling, then the first-order lag.
+    pub fn effective_speeds(&self, model: &CorrectedModel) -> Vec<Vec<f64>> {
+        let mut speeds = self.speeds.clone();
+        if model.battery_sag != 0.0 {
+            if let Some(vbat) = &self.vbat_v {
+                let reference = self.vbat_reference_v.max(1e-6);
+                for (w, v) in speeds.iter_mut().zip(vbat) {
+                    let scale = 1.0 + model.battery_sag * (v - reference) / reference;
+                    w.iter_mut().for_each(|x| *x *= scale);
+                }
+            }
+        }
+        let tau = model.motor_lag_s;
+        if tau > 0.0 && !speeds.is_empty() {
+            // Exact discretisation of tau y' = u - y for an input linear between samples
+            // (the logged speeds are instantaneous values, not held ones).
+            let a = (-self.dt_s / tau).exp();
+            let ramp = 1.0 - tau / self.dt_s * (1.0 - a);
+            let mut state = speeds[0].clone();
+            let mut previous = speeds[0].clone();
+            for w in speeds.iter_mut() {
+                for ((s, x), u0) in state.iter_mut().zip(w.iter_mut()).zip(previous.iter_mut()) {
+                    let u1 = *x;
+                    *s = a * *s + (1.0 - a) * *u0 + ramp * (u1 - *u0);
+                    *u0 = u1;
+                    *x = *s;
+                }
+            }
+        }
+        speeds
+    }
+
+    /// Unfiltered predictions of the six channels at every sample.
+    pub fn predict_raw(&self, model: &CorrectedModel) -> [Vec<f64>; 6] {
+        let speeds = self.effective_speeds(model);
+        let n = self.len();
+        let mut out: [Vec<f64>; 6] = std::array::from_fn(|_| Vec::with_capacity(n));
+        let mut inputs = PlantInputs {
+            rotor_speeds_rad_s: Vec::new(),
+            wind_world_m_s: model.wind_world_m_s,
+        };
+        for k in 0..n {
+            inputs.rotor_speeds_rad_s.clone_from(&speeds[k]);
+            let evaluation = model.vehicle.evaluate(&self.states[k], &inputs);
+            let f = evaluation.specific_force_body_m_s2 + model.accel_bias_m_s2;
+            let a = evaluation.angular_acceleration_rad_s2;
+            for c in 0..3 {
+                out[c].push(f[c]);
+                out[c + 3].push(a[c]);
+            }
+        }
+        out
+    }
+}
