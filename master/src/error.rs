@@ -73,7 +73,10 @@ impl fmt::Display for Error {
             context.push(format!("variable '{v}'"));
         }
         if let Some(t) = self.time {
-            context.push(format!("time {t} s"));
+            // 12 significant decimals: 6 * 0.1 shows as 0.6, not 0.6000000000000001.
+            let shown = format!("{t:.12}");
+            let shown = shown.trim_end_matches('0').trim_end_matches('.');
+            context.push(format!("time {shown} s"));
         }
         if let Some(p) = &self.file {
             context.push(format!("file {}", p.display()));

@@ -29,7 +29,8 @@
 //! `fmi2ExitInitializationMode` on all and one more propagation, which gives the values
 //! recorded at `t_0`.
 //!
-//! **Step** `k`: `fmi2DoStep(t_k, t_{k+1} - t_k, noSetFMUStatePriorToCurrentPoint = true)` on
+//! **Step** `k`: `fmi2DoStep(t_k, h, noSetFMUStatePriorToCurrentPoint = true)` (the last step
+//! `stop - t_{n-1}` instead of `h`) on
 //! every component in SSD order (all inputs were set by the last propagation, so the order
 //! does not matter: Jacobi), then a propagation at `t_{k+1}`, whose values are recorded.
 //!
@@ -202,7 +203,13 @@ impl System {
                 ))
                 .file(path));
             }
-            ssp::read_ssd(&ssd, &root, true)?
+            let inside = |mut e: Error| {
+                e.message
+                    .push_str(&format!(" (in SSP archive {})", path.display()));
+                e
+            };
+            let desc = ssp::read_ssd(&ssd, &root, true).map_err(inside)?;
+            return Self::with_workdir(desc, options, workdir).map_err(inside);
         } else {
             let root = path.parent().unwrap_or(Path::new("."));
             ssp::read_ssd(path, root, false)?
@@ -816,7 +823,13 @@ impl System {
 
     fn step_inner(&mut self) -> Result<()> {
         let t = self.time();
-        let h = self.time_at(self.k + 1) - t;
+        // The nominal step exactly (not t_{k+1} - t_k, which wanders by an ulp); only the last
+        // step is shortened to land on the stop time.
+        let h = if self.k + 1 >= self.n_steps {
+            self.stop - t
+        } else {
+            self.step
+        };
         for ci in 0..self.components.len() {
             let r = self.instance(ci).do_step(t, h, true);
             self.check(ci, || format!("fmi2DoStep(t={t}, h={h})"), None, r)?;

@@ -11,7 +11,7 @@ writes into OUTDIR:
                     no dependencies attribute, which FMI 2.0 reads as "depends on all inputs").
   PDSampled.fmu     the same law, but u is computed in fmi2DoStep from the inputs set before
                     the step (a sampled controller: no feedthrough, dependencies="").
-  Faulty.fmu        y = t until `fail_time`, then per `mode`: 1 y = NaN, 2 fmi2DoStep
+  Faulty.fmu        y = t (and an Integer output `steps`) until `fail_time`, then per `mode`: 1 y = NaN, 2 fmi2DoStep
                     returns fmi2Error, 3 it returns fmi2Discard (raised as a pythonfmu error).
 The equations are written out so that the Rust tests can repeat them operation by operation.
 """
@@ -147,13 +147,16 @@ class Faulty(Fmi2Slave):
         self.mode = 0
         self.fail_time = 0.5
         self.y = 0.0
+        self.steps = 0
         self.register_variable(Integer("mode", causality=Fmi2Causality.parameter,
                                        variability=Fmi2Variability.tunable))
         self.register_variable(Real("fail_time", causality=Fmi2Causality.parameter,
                                     variability=Fmi2Variability.tunable))
         self.register_variable(Real("y", causality=Fmi2Causality.output))
+        self.register_variable(Integer("steps", causality=Fmi2Causality.output))
 
     def do_step(self, current_time, step_size):
+        self.steps += 1
         t = current_time + step_size
         if t > self.fail_time + 1e-9:
             if self.mode == 1:
@@ -169,7 +172,7 @@ class Faulty(Fmi2Slave):
 '''
 
 # Which outputs to declare free of direct feedthrough (dependencies="").
-NO_FEEDTHROUGH = {"Plant": {"x", "v"}, "PDSampled": {"u"}, "Faulty": {"y"}}
+NO_FEEDTHROUGH = {"Plant": {"x", "v"}, "PDSampled": {"u"}, "Faulty": {"y", "steps"}}
 
 
 def declare_dependencies(fmu_path, model):
