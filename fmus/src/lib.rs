@@ -3,12 +3,14 @@
 //! holds all of them (fmi2Instantiate picks the model by GUID).
 
 pub mod battery;
+pub mod controller;
 pub mod motor;
 pub mod parameters;
 pub mod plant;
 pub mod resources;
 
 pub use battery::Battery;
+pub use controller::ControllerModel;
 pub use motor::Motor;
 pub use plant::{Plant, QuadrotorAirframe, SixMotorAirframe};
 
@@ -17,4 +19,16 @@ pub type Quadrotor = Plant<QuadrotorAirframe>;
 /// The six-motor plant FMU.
 pub type SixMotor = Plant<SixMotorAirframe>;
 
-fmi_export::export_fmus!(Quadrotor, SixMotor, Motor, Battery);
+/// The quadrotor controller FMU.
+pub type QuadController = ControllerModel<QuadrotorAirframe>;
+/// The six-motor controller FMU.
+pub type SixMotorController = ControllerModel<SixMotorAirframe>;
+
+fmi_export::export_fmus!(
+    Quadrotor,
+    SixMotor,
+    Motor,
+    Battery,
+    QuadController,
+    SixMotorController
+);

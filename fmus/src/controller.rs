@@ -1,0 +1,456 @@
+//! Controller FMUs (`QuadController`, `SixMotorController`): the thesis's PD laws and the
+//! cascaded position controller of the physics core, selected by the `law` parameter.
+//!
+//! Inputs are the plant outputs the laws use (position, attitude quaternion, world velocity,
+//! body rates: connect them by name from the plant) and the references; outputs are the motor
+//! voltages (the steady-state inverse of the DC motor model for the commanded rotor speeds)
+//! and the rotor speed references, for hosts that drive the plant directly.
+//!
+//! The controller is sampled once per communication step. Its outputs at a communication
+//! point are a direct function of the inputs there (the master evaluates them before the
+//! motors and the plant: Gauss-Seidel), computed from the internal state (integrators) at that
+//! point; fmi2DoStep then advances the internal state with those same inputs over the step.
+//! This is exactly the in-process closed loop of the physics core, sample for sample.
+
+use crate::plant::{AirframeChoice, QuadrotorAirframe, SixMotorAirframe};
+use crate::resources;
+use fmi_export::{
+    Capabilities, DefaultExperiment, FmuModel, InstantiateContext, LogCategory, Logger, ModelInfo,
+    RealRef, StateReader, StateWriter, StepOutcome, StrRef, Values, Variable,
+};
+use multirotor::control::{
+    speeds_to_voltages, CascadedController, CascadedGains, Controller, Reference,
+    ThesisQuadController, ThesisQuadGains, ThesisSixMotorController, ThesisSixMotorGains,
+};
+use multirotor::dynamics::RigidBodyState;
+use multirotor::motor::DcMotor;
+use multirotor::{trim, Preset};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use std::marker::PhantomData;
+
+/// Which thesis law the airframe uses.
+pub trait ControllerChoice: AirframeChoice {
+    const CONTROLLER_IDENTIFIER: &'static str;
+    /// The thesis's law for this vehicle: quadrotor (roll, pitch, yaw, altitude) or
+    /// six-motor (x, z, roll, yaw with the pushers).
+    const SIX_MOTOR_LAW: bool;
+}
+
+impl ControllerChoice for QuadrotorAirframe {
+    const CONTROLLER_IDENTIFIER: &'static str = "QuadController";
+    const SIX_MOTOR_LAW: bool = false;
+}
+
+impl ControllerChoice for SixMotorAirframe {
+    const CONTROLLER_IDENTIFIER: &'static str = "SixMotorController";
+    const SIX_MOTOR_LAW: bool = true;
+}
+
+/// Measured-state inputs: (name, unit, description).
+const STATE_INPUTS: [(&str, &str, &str); 13] = [
+    ("x", "m", "Position x, world"),
+    ("y", "m", "Position y, world"),
+    ("z", "m", "Height, world"),
+    (
+        "qw",
+        "1",
+        "Attitude quaternion, scalar part (body to world)",
+    ),
+    ("qx", "1", "Attitude quaternion, x"),
+    ("qy", "1", "Attitude quaternion, y"),
+    ("qz", "1", "Attitude quaternion, z"),
+    ("vx", "m/s", "Velocity x, world"),
+    ("vy", "m/s", "Velocity y, world"),
+    ("vz", "m/s", "Velocity z, world"),
+    ("p", "rad/s", "Angular rate about body x"),
+    ("q", "rad/s", "Angular rate about body y"),
+    ("r", "rad/s", "Angular rate about body z"),
+];
+
+const REFERENCE_INPUTS: [(&str, &str, &str); 6] = [
+    (
+        "x_ref",
+        "m",
+        "Position reference x, world (thesis six-motor law and cascaded)",
+    ),
+    ("y_ref", "m", "Position reference y, world (cascaded)"),
+    ("z_ref", "m", "Height reference (all laws)"),
+    ("phi_ref", "rad", "Roll reference (thesis laws)"),
+    ("theta_ref", "rad", "Pitch reference (thesis quadrotor law)"),
+    ("psi_ref", "rad", "Yaw reference (all laws)"),
+];
+
+/// Limits of the cascaded controller exposed as parameters: (name, unit, description,
+/// read, write).
+type GainField = (
+    &'static str,
+    &'static str,
+    &'static str,
+    fn(&CascadedGains) -> f64,
+    fn(&mut CascadedGains, f64),
+);
+
+const CASCADED_FIELDS: [GainField; 5] = [
+    (
+        "max_horizontal_speed",
+        "m/s",
+        "Cascaded law: speed limit of the horizontal velocity command",
+        |g| g.max_horizontal_speed_m_s,
+        |g, v| g.max_horizontal_speed_m_s = v,
+    ),
+    (
+        "max_climb_speed",
+        "m/s",
+        "Cascaded law: climb speed limit",
+        |g| g.max_climb_speed_m_s,
+        |g, v| g.max_climb_speed_m_s = v,
+    ),
+    (
+        "max_descent_speed",
+        "m/s",
+        "Cascaded law: descent speed limit",
+        |g| g.max_descent_speed_m_s,
+        |g, v| g.max_descent_speed_m_s = v,
+    ),
+    (
+        "max_tilt",
+        "rad",
+        "Cascaded law: largest tilt of the lifting thrust from the vertical",
+        |g| g.max_tilt_rad,
+        |g, v| g.max_tilt_rad = v,
+    ),
+    (
+        "braking_acceleration",
+        "m/s2",
+        "Cascaded law: deceleration planned when approaching a target",
+        |g| g.braking_acceleration_m_s2,
+        |g, v| g.braking_acceleration_m_s2 = v,
+    ),
+];
+
+pub struct ControllerModel<A: ControllerChoice> {
+    preset: StrRef,
+    law: StrRef,
+    cascaded_fields: Vec<RealRef>,
+    state_inputs: Vec<RealRef>,
+    reference_inputs: Vec<RealRef>,
+    supply_voltage: RealRef,
+    voltages: Vec<RealRef>,
+    speed_references: Vec<RealRef>,
+    resource_dir: Option<std::path::PathBuf>,
+    controller: Option<Box<dyn Controller + Send>>,
+    motors: Vec<DcMotor>,
+    /// Sample period used for the outputs at a communication point: the last step size
+    /// (the default experiment's step before the first step).
+    sample_period_s: f64,
+    _airframe: PhantomData<A>,
+}
+
+impl<A: ControllerChoice> ControllerModel<A> {
+    fn measured_state(&self, values: &Values) -> Result<RigidBodyState, String> {
+        let v: Vec<f64> = self.state_inputs.iter().map(|h| values.real(*h)).collect();
+        let quaternion = Quaternion::new(v[3], v[4], v[5], v[6]);
+        if quaternion.norm() < 1e-6 {
+            return Err(format!(
+                "inputs qw, qx, qy, qz = ({}, {}, {}, {}) are not an attitude quaternion (norm ~ 0): connect them to the plant",
+                v[3], v[4], v[5], v[6]
+            ));
+        }
+        let attitude = UnitQuaternion::from_quaternion(quaternion);
+        Ok(RigidBodyState {
+            position_m: Vector3::new(v[0], v[1], v[2]),
+            attitude,
+            velocity_body_m_s: attitude.inverse() * Vector3::new(v[7], v[8], v[9]),
+            angular_velocity_body_rad_s: Vector3::new(v[10], v[11], v[12]),
+        })
+    }
+
+    fn reference(&self, values: &Values) -> Reference {
+        let r: Vec<f64> = self
+            .reference_inputs
+            .iter()
+            .map(|h| values.real(*h))
+            .collect();
+        Reference {
+            x_m: r[0],
+            y_m: r[1],
+            z_m: r[2],
+            roll_rad: r[3],
+            pitch_rad: r[4],
+            yaw_rad: r[5],
+        }
+    }
+
+    /// One controller sample: rotor speed references and voltages for the present inputs.
+    fn sample(&mut self, dt_s: f64, values: &Values) -> Result<(Vec<f64>, Vec<f64>), String> {
+        let state = self.measured_state(values)?;
+        let reference = self.reference(values);
+        let supply = values.real(self.supply_voltage);
+        let limits: Vec<f64> = self
+            .motors
+            .iter()
+            .map(|m| m.steady_speed(m.terminal_voltage(supply, supply)))
+            .collect();
+        let controller = self
+            .controller
+            .as_mut()
+            .ok_or("the controller is not initialised")?;
+        controller.set_rotor_speed_limits(&limits);
+        let speeds = controller.update(dt_s, &state, &reference);
+        let voltages = speeds_to_voltages(&self.motors, &speeds);
+        Ok((speeds, voltages))
+    }
+
+    fn write(&self, values: &mut Values, speeds: &[f64], voltages: &[f64]) {
+        for (handle, value) in self.speed_references.iter().zip(speeds) {
+            values.set_real(*handle, *value);
+        }
+        for (handle, value) in self.voltages.iter().zip(voltages) {
+            values.set_real(*handle, *value);
+        }
+    }
+
+    /// Outputs at the present communication point, leaving the internal state untouched.
+    fn evaluate(&mut self, values: &mut Values) -> Result<(), String> {
+        let saved = self
+            .controller
+            .as_ref()
+            .ok_or("the controller is not initialised")?
+            .state();
+        let result = self.sample(self.sample_period_s, values);
+        self.controller
+            .as_mut()
+            .expect("checked above")
+            .set_state(&saved)?;
+        let (speeds, voltages) = result?;
+        self.write(values, &speeds, &voltages);
+        Ok(())
+    }
+}
+
+impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
+    fn info() -> ModelInfo {
+        let mut info = ModelInfo::new(A::CONTROLLER_IDENTIFIER, A::CONTROLLER_IDENTIFIER);
+        info.description = format!(
+            "Flight controller for the {} plant: the thesis's PD law (law = \"thesis\") or the cascaded position controller (law = \"cascaded\"), allocation through the airframe's E_B pseudo-inverse; outputs motor voltages and rotor speed references",
+            A::MODEL_IDENTIFIER
+        );
+        info.author = "multirotor-fmu developers".into();
+        info.version = env!("CARGO_PKG_VERSION").into();
+        info.license = Some("MIT OR Apache-2.0".into());
+        info.capabilities = Capabilities {
+            can_handle_variable_communication_step_size: true,
+            can_get_and_set_fmu_state: true,
+            can_serialize_fmu_state: true,
+            ..Capabilities::default()
+        };
+        info.log_categories = vec![LogCategory::new("logModel", "Model events")];
+        info.default_experiment = Some(DefaultExperiment {
+            start_time: Some(0.0),
+            stop_time: Some(10.0),
+            step_size: Some(1e-3),
+            ..Default::default()
+        });
+        info
+    }
+
+    fn variables() -> Result<Vec<Variable>, String> {
+        let default = Preset::shipped(A::DEFAULT_PRESET).map_err(|e| e.to_string())?;
+        let gains = CascadedGains::default();
+        let mut variables = vec![
+            Variable::parameter("preset", 0.0)
+                .start_str(A::DEFAULT_PRESET)
+                .description("The controller's model of the vehicle (mass, inertia, rotors, motors): a preset name from resources/presets/ or a path"),
+            Variable::parameter("law", 0.0)
+                .start_str("cascaded")
+                .description("\"cascaded\": position -> velocity -> attitude -> rate with saturation-aware allocation; \"thesis\": the thesis's PD law (quadrotor: roll, pitch, yaw, altitude; six-motor: x, z, roll, yaw with the pushers)"),
+        ];
+        for (name, unit, description, get, _) in CASCADED_FIELDS {
+            variables.push(
+                Variable::parameter(name, get(&gains))
+                    .unit(unit)
+                    .min(0.0)
+                    .description(description),
+            );
+        }
+        for (name, unit, description) in STATE_INPUTS {
+            let start = if name == "qw" { 1.0 } else { 0.0 };
+            variables.push(
+                Variable::input(name, start)
+                    .unit(unit)
+                    .description(description),
+            );
+        }
+        for (name, unit, description) in REFERENCE_INPUTS {
+            variables.push(
+                Variable::input(name, 0.0)
+                    .unit(unit)
+                    .description(description),
+            );
+        }
+        let max_voltage = default.motor.max_voltage_v;
+        variables.push(
+            Variable::input("supply_voltage", max_voltage)
+                .unit("V")
+                .min(0.0)
+                .description("Battery voltage: limits the rotor speeds the allocation may ask for"),
+        );
+        let mut all_inputs: Vec<&str> = STATE_INPUTS.iter().map(|i| i.0).collect();
+        all_inputs.extend(REFERENCE_INPUTS.iter().map(|i| i.0));
+        all_inputs.push("supply_voltage");
+        for i in 1..=A::ROTOR_COUNT {
+            variables.push(
+                Variable::output(format!("voltage_{i}"))
+                    .unit("V")
+                    .description(format!("Terminal voltage command for motor {i}"))
+                    .depends_on(&all_inputs),
+            );
+        }
+        for i in 1..=A::ROTOR_COUNT {
+            variables.push(
+                Variable::output(format!("rotor_speed_ref_{i}"))
+                    .unit("rad/s")
+                    .description(format!("Rotor speed reference for rotor {i}"))
+                    .depends_on(&all_inputs),
+            );
+        }
+        Ok(variables)
+    }
+
+    fn new(ctx: &InstantiateContext) -> Result<Self, String> {
+        let reals = |names: Vec<String>| {
+            names
+                .iter()
+                .map(|n| ctx.real(n))
+                .collect::<Result<Vec<_>, _>>()
+        };
+        Ok(ControllerModel {
+            preset: ctx.str("preset")?,
+            law: ctx.str("law")?,
+            cascaded_fields: reals(CASCADED_FIELDS.iter().map(|f| f.0.to_string()).collect())?,
+            state_inputs: reals(STATE_INPUTS.iter().map(|f| f.0.to_string()).collect())?,
+            reference_inputs: reals(REFERENCE_INPUTS.iter().map(|f| f.0.to_string()).collect())?,
+            supply_voltage: ctx.real("supply_voltage")?,
+            voltages: reals(
+                (1..=A::ROTOR_COUNT)
+                    .map(|i| format!("voltage_{i}"))
+                    .collect(),
+            )?,
+            speed_references: reals(
+                (1..=A::ROTOR_COUNT)
+                    .map(|i| format!("rotor_speed_ref_{i}"))
+                    .collect(),
+            )?,
+            resource_dir: ctx.resource_dir.map(|p| p.to_path_buf()),
+            controller: None,
+            motors: Vec::new(),
+            sample_period_s: 1e-3,
+            _airframe: PhantomData,
+        })
+    }
+
+    fn exit_initialization(&mut self, values: &mut Values, _log: &Logger) -> Result<(), String> {
+        let name = values.str(self.preset).to_string();
+        let preset = resources::load_preset(&name, self.resource_dir.as_deref())?;
+        let mut preset = preset;
+        preset.body.aerodynamics_table = resources::resolve_aero_table(
+            &preset.body.aerodynamics_table,
+            self.resource_dir.as_deref(),
+        );
+        let vehicle = preset
+            .build()
+            .map_err(|e| format!("parameter `preset` = {name:?}: {e}"))?;
+        if vehicle.airframe.rotor_count() != A::ROTOR_COUNT {
+            return Err(format!(
+                "parameter `preset` = {name:?} has {} rotors; the {} FMU drives {}",
+                vehicle.airframe.rotor_count(),
+                A::CONTROLLER_IDENTIFIER,
+                A::ROTOR_COUNT
+            ));
+        }
+        self.motors = (0..A::ROTOR_COUNT)
+            .map(|i| trim::motor_for_rotor(&vehicle, i))
+            .collect::<Result<_, _>>()
+            .map_err(|e| e.to_string())?;
+        let law = values.str(self.law).to_string();
+        let controller: Box<dyn Controller + Send> = match law.as_str() {
+            "cascaded" => {
+                let mut gains = CascadedGains::default();
+                for ((_, _, _, _, set), handle) in CASCADED_FIELDS.iter().zip(&self.cascaded_fields)
+                {
+                    set(&mut gains, values.real(*handle));
+                }
+                Box::new(
+                    CascadedController::new(&vehicle.airframe, gains).map_err(|e| e.to_string())?,
+                )
+            }
+            "thesis" if A::SIX_MOTOR_LAW => Box::new(
+                ThesisSixMotorController::new(&vehicle.airframe, ThesisSixMotorGains::thesis())
+                    .map_err(|e| e.to_string())?,
+            ),
+            "thesis" => Box::new(
+                ThesisQuadController::new(&vehicle.airframe, ThesisQuadGains::thesis())
+                    .map_err(|e| e.to_string())?,
+            ),
+            other => {
+                return Err(format!(
+                    "parameter `law` = {other:?} is not a law: allowed \"cascaded\" or \"thesis\""
+                ))
+            }
+        };
+        self.controller = Some(controller);
+        self.evaluate(values)
+    }
+
+    fn evaluate_outputs(&mut self, values: &mut Values, _log: &Logger) -> Result<(), String> {
+        self.evaluate(values)
+    }
+
+    fn do_step(&mut self, _t: f64, h: f64, values: &mut Values, _log: &Logger) -> StepOutcome {
+        match self.sample(h, values) {
+            Ok((speeds, voltages)) => {
+                self.sample_period_s = h;
+                self.write(values, &speeds, &voltages);
+                StepOutcome::Ok
+            }
+            Err(message) => StepOutcome::Error(message),
+        }
+    }
+
+    fn serialize_state(&self, out: &mut Vec<u8>) {
+        let mut writer = StateWriter::new(out);
+        writer.f64(self.sample_period_s);
+        match &self.controller {
+            Some(controller) => {
+                writer.bool(true);
+                writer.f64s(&controller.state());
+            }
+            None => writer.bool(false),
+        }
+    }
+
+    fn deserialize_state(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let mut reader = StateReader::new(bytes);
+        let period = reader.f64()?;
+        let state = if reader.bool()? {
+            Some(reader.f64s_vec()?)
+        } else {
+            None
+        };
+        reader.finish()?;
+        if !(period.is_finite() && period > 0.0) {
+            return Err(format!(
+                "the saved sample period {period} is not a positive number"
+            ));
+        }
+        match (state, self.controller.as_mut()) {
+            (Some(state), Some(controller)) => controller.set_state(&state)?,
+            (Some(_), None) => {
+                return Err("the state was saved after initialisation; initialise this instance with the same parameters first".into())
+            }
+            (None, _) => {}
+        }
+        self.sample_period_s = period;
+        Ok(())
+    }
+}
