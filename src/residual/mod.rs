@@ -781,6 +781,77 @@ pub fn analyse(
         let _ = lag_tau;
     }
 
+    // Backward check: an effect taken early can become redundant once later ones are in
+    // (e.g. a thrust-coefficient error standing in for a mass error until the mass error is
+    // taken). Drop the weakest effect that no longer passes the partial F-test and BIC in the
+    // full set, re-fit the rest, and repeat.
+    loop {
+        let n = design_fit.effective_rows();
+        let all: Vec<usize> = selected_effects
+            .iter()
+            .flat_map(|e| columns_of(*e))
+            .collect();
+        let full = design_fit.fit(&all);
+        let mut weakest: Option<(Effect, f64)> = None;
+        for &effect in &selected_effects {
+            let own = columns_of(effect);
+            let rest: Vec<usize> = all.iter().copied().filter(|c| !own.contains(c)).collect();
+            // Without the effect: its present contribution (linearised) goes back into the
+            // target, and the others are re-fitted.
+            let mut target = design_fit.y.clone();
+            for &c in &own {
+                let (_, index) = kept_coefficients[c];
+                target.axpy(theta[index], &design_fit.x.column(c), 1.0);
+            }
+            let mut without = Design::new(design_fit.x.clone(), target);
+            without.weights = design_fit.weights.clone();
+            without.refresh();
+            let reduced = without.fit(&rest);
+            let k = (full.rank.saturating_sub(reduced.rank)).max(1) as f64;
+            let dof = (n - full.rank as f64).max(1.0);
+            let f = ((reduced.rss - full.rss) / k) / (full.rss / dof).max(1e-300);
+            let delta_bic = n * (full.rss / reduced.rss).ln() + k * n.ln();
+            if (select::f_p_value(f, k, dof) >= options.alpha || delta_bic >= 0.0)
+                && weakest.is_none_or(|(_, fw)| f < fw)
+            {
+                weakest = Some((effect, f));
+            }
+        }
+        let Some((drop, _)) = weakest else { break };
+        selected_effects.retain(|e| *e != drop);
+        nested_notes.push(format!(
+            "{} was taken at an earlier step but is redundant once the others are in (backward check): dropped",
+            drop.name()
+        ));
+        for index in drop.range() {
+            theta[index] = 0.0;
+        }
+        let chosen: Vec<usize> = selected_effects
+            .iter()
+            .flat_map(|e| columns_of(*e))
+            .collect();
+        let coefficients: Vec<(Effect, usize)> =
+            chosen.iter().map(|&c| kept_coefficients[c]).collect();
+        let lag_selected = selected_effects.contains(&Effect::MotorLag);
+        if !coefficients.is_empty() {
+            for _ in 0..options.gauss_newton_iterations.max(1) {
+                let (y_f, _, cf, _, _) = build(&theta, &coefficients, lag_selected);
+                let mut design = Design::new(to_matrix(&cf, y_f.len()), DVector::from_vec(y_f));
+                design.reweight(&[], &DVector::zeros(0));
+                let all: Vec<usize> = (0..cf.len()).collect();
+                let first = design.fit(&all);
+                design.reweight(&all, &first.theta);
+                let increment = design.fit(&all);
+                for (j, (_, index)) in coefficients.iter().enumerate() {
+                    theta[*index] += increment.theta[j];
+                }
+                theta[lag_index] = theta[lag_index].max(0.0);
+            }
+        }
+        (design_fit, design_heldout, _, robust_downweighted) = designs(&theta, lag_selected);
+    }
+    let _ = &design_heldout;
+
     // Intervals from the final linearisation (all accepted effects together).
     let mut selected = Vec::new();
     if !selected_effects.is_empty() {

@@ -60,6 +60,11 @@ impl Design {
         self.weights.sum()
     }
 
+    /// Recomputes the Gram matrix after the weights were set directly.
+    pub fn refresh(&mut self) {
+        self.update_gram();
+    }
+
     fn update_gram(&mut self) {
         let mut xw = self.x.clone();
         for (mut row_scaled, w) in xw.row_iter_mut().zip(self.weights.iter()) {

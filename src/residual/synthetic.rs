@@ -150,9 +150,9 @@ impl Scenario {
             }
             Effect::InertiaError => {
                 t.body.inertia_xx_kg_m2 *= 1.15;
-                t.body.inertia_yy_kg_m2 *= 0.9;
-                t.body.inertia_zz_kg_m2 *= 1.2;
-                vec![0.15, -0.1, 0.2]
+                t.body.inertia_yy_kg_m2 *= 0.95;
+                t.body.inertia_zz_kg_m2 *= 1.1;
+                vec![0.15, -0.05, 0.1]
             }
             Effect::CgOffset => {
                 let c = if large {
