@@ -7,12 +7,14 @@ pub mod controller;
 pub mod motor;
 pub mod parameters;
 pub mod plant;
+pub mod reference;
 pub mod resources;
 
 pub use battery::Battery;
 pub use controller::ControllerModel;
 pub use motor::Motor;
 pub use plant::{Plant, QuadrotorAirframe, SixMotorAirframe};
+pub use reference::{MissionPlanner, StepReference};
 
 /// The quadrotor plant FMU.
 pub type Quadrotor = Plant<QuadrotorAirframe>;
@@ -30,5 +32,7 @@ fmi_export::export_fmus!(
     Motor,
     Battery,
     QuadController,
-    SixMotorController
+    SixMotorController,
+    StepReference,
+    MissionPlanner,
 );
