@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Quadrotor" guid="{18bb3828-ebbd-730b-f7ba-88758d11cffc}" description="Quadrotor plant: 6-DOF Newton-Euler rigid body with four rotors as data, body aerodynamics, switchable effects and floor contact. Presets with four rotors: syma-x5c (default), thesis-quad, crazyflie21-brushed, crazyflie21-brushless." author="multirotor-fmu developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="fmi-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="Quadrotor" guid="{09ac2f2b-f11d-b96b-222f-728548b52ed3}" description="Quadrotor plant: 6-DOF Newton-Euler rigid body with four rotors as data, body aerodynamics, switchable effects and floor contact. Presets with four rotors: syma-x5c (default), thesis-quad, crazyflie21-brushed, crazyflie21-brushless." author="multirotor-fmu developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="fmi-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="Quadrotor" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="s">
@@ -533,14 +533,18 @@
       <Real unit="rad/s"/>
     </ScalarVariable>
     <!-- Index 120 -->
-    <ScalarVariable name="airspeed" valueReference="106" description="Speed relative to the air" causality="output" variability="continuous">
+    <ScalarVariable name="ground_speed" valueReference="106" description="Speed over the ground (norm of the world velocity)" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
     <!-- Index 121 -->
-    <ScalarVariable name="angle_of_attack" valueReference="107" description="atan2(w_air, u_air) of the body-frame airspeed (positive when the air meets the top face)" causality="output" variability="continuous">
-      <Real unit="rad"/>
+    <ScalarVariable name="airspeed" valueReference="107" description="Speed relative to the air" causality="output" variability="continuous">
+      <Real unit="m/s"/>
     </ScalarVariable>
     <!-- Index 122 -->
+    <ScalarVariable name="angle_of_attack" valueReference="108" description="atan2(w_air, u_air) of the body-frame airspeed (positive when the air meets the top face)" causality="output" variability="continuous">
+      <Real unit="rad"/>
+    </ScalarVariable>
+    <!-- Index 123 -->
     <ScalarVariable name="on_ground" valueReference="7" description="The vehicle rests on the floor (contact active)" causality="output" variability="discrete">
       <Boolean/>
     </ScalarVariable>
@@ -575,9 +579,10 @@
       <Unknown index="117" dependencies=""/>
       <Unknown index="118" dependencies=""/>
       <Unknown index="119" dependencies=""/>
-      <Unknown index="120" dependencies="89 90 91" dependenciesKind="dependent dependent dependent"/>
+      <Unknown index="120" dependencies=""/>
       <Unknown index="121" dependencies="89 90 91" dependenciesKind="dependent dependent dependent"/>
-      <Unknown index="122" dependencies=""/>
+      <Unknown index="122" dependencies="89 90 91" dependenciesKind="dependent dependent dependent"/>
+      <Unknown index="123" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="92"/>
@@ -611,6 +616,7 @@
       <Unknown index="120"/>
       <Unknown index="121"/>
       <Unknown index="122"/>
+      <Unknown index="123"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="SixMotor" guid="{c671c3f0-1766-0760-53ab-2072d3533435}" description="Six-motor plant: the quadrotor plus two horizontal pusher propellers along body x (rotors 5 and 6). Presets with six rotors: six-motor (default), thesis-six-motor." author="multirotor-fmu developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="fmi-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="SixMotor" guid="{f0c7d883-6a8b-e628-1f03-7aac29736270}" description="Six-motor plant: the quadrotor plus two horizontal pusher propellers along body x (rotors 5 and 6). Presets with six rotors: six-motor (default), thesis-six-motor." author="multirotor-fmu developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="fmi-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="SixMotor" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="s">
@@ -597,14 +597,18 @@
       <Real unit="rad/s"/>
     </ScalarVariable>
     <!-- Index 136 -->
-    <ScalarVariable name="airspeed" valueReference="120" description="Speed relative to the air" causality="output" variability="continuous">
+    <ScalarVariable name="ground_speed" valueReference="120" description="Speed over the ground (norm of the world velocity)" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
     <!-- Index 137 -->
-    <ScalarVariable name="angle_of_attack" valueReference="121" description="atan2(w_air, u_air) of the body-frame airspeed (positive when the air meets the top face)" causality="output" variability="continuous">
-      <Real unit="rad"/>
+    <ScalarVariable name="airspeed" valueReference="121" description="Speed relative to the air" causality="output" variability="continuous">
+      <Real unit="m/s"/>
     </ScalarVariable>
     <!-- Index 138 -->
+    <ScalarVariable name="angle_of_attack" valueReference="122" description="atan2(w_air, u_air) of the body-frame airspeed (positive when the air meets the top face)" causality="output" variability="continuous">
+      <Real unit="rad"/>
+    </ScalarVariable>
+    <!-- Index 139 -->
     <ScalarVariable name="on_ground" valueReference="7" description="The vehicle rests on the floor (contact active)" causality="output" variability="discrete">
       <Boolean/>
     </ScalarVariable>
@@ -639,9 +643,10 @@
       <Unknown index="133" dependencies=""/>
       <Unknown index="134" dependencies=""/>
       <Unknown index="135" dependencies=""/>
-      <Unknown index="136" dependencies="105 106 107" dependenciesKind="dependent dependent dependent"/>
+      <Unknown index="136" dependencies=""/>
       <Unknown index="137" dependencies="105 106 107" dependenciesKind="dependent dependent dependent"/>
-      <Unknown index="138" dependencies=""/>
+      <Unknown index="138" dependencies="105 106 107" dependenciesKind="dependent dependent dependent"/>
+      <Unknown index="139" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="108"/>
@@ -675,6 +680,7 @@
       <Unknown index="136"/>
       <Unknown index="137"/>
       <Unknown index="138"/>
+      <Unknown index="139"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -369,7 +369,10 @@ impl<'a> StateReader<'a> {
     pub fn f64s_vec(&mut self) -> Result<Vec<f64>, String> {
         let n = self.u32()? as usize;
         if n.saturating_mul(8) > self.remaining() {
-            return Err(format!("state truncated: {n} numbers announced, {} bytes left", self.remaining()));
+            return Err(format!(
+                "state truncated: {n} numbers announced, {} bytes left",
+                self.remaining()
+            ));
         }
         (0..n).map(|_| self.f64()).collect()
     }

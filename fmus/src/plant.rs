@@ -190,6 +190,12 @@ pub fn plant_variables(default: &Preset, rotor_count: usize) -> Result<Vec<Varia
                 .depends_on(&none),
         );
     }
+    variables.push(
+        Variable::output("ground_speed")
+            .unit("m/s")
+            .description("Speed over the ground (norm of the world velocity)")
+            .depends_on(&none),
+    );
     let wind = ["wind_x", "wind_y", "wind_z"];
     variables.push(
         Variable::output("airspeed")
@@ -204,9 +210,14 @@ pub fn plant_variables(default: &Preset, rotor_count: usize) -> Result<Vec<Varia
             .depends_on(&wind),
     );
     variables.push(
-        Variable::new("on_ground", fmi_export::VarType::Boolean, fmi_export::Causality::Output, fmi_export::Variability::Discrete)
-            .description("The vehicle rests on the floor (contact active)")
-            .depends_on(&none),
+        Variable::new(
+            "on_ground",
+            fmi_export::VarType::Boolean,
+            fmi_export::Causality::Output,
+            fmi_export::Variability::Discrete,
+        )
+        .description("The vehicle rests on the floor (contact active)")
+        .depends_on(&none),
     );
     Ok(variables)
 }
@@ -230,6 +241,7 @@ pub struct Plant<A: AirframeChoice> {
     specific_force: [RealRef; 3],
     angular_acceleration: [RealRef; 3],
     gyro: [RealRef; 3],
+    ground_speed: RealRef,
     airspeed: RealRef,
     angle_of_attack: RealRef,
     on_ground: BoolRef,
@@ -402,6 +414,7 @@ impl<A: AirframeChoice> Plant<A> {
             );
             values.set_real(self.gyro[k], reading.gyro_rad_s[k]);
         }
+        values.set_real(self.ground_speed, velocity.norm());
         values.set_real(self.airspeed, evaluation.airspeed_body_m_s.norm());
         values.set_real(
             self.angle_of_attack,
@@ -478,6 +491,7 @@ impl<A: AirframeChoice> FmuModel for Plant<A> {
             specific_force: three("a")?,
             angular_acceleration: [ctx.real("p_dot")?, ctx.real("q_dot")?, ctx.real("r_dot")?],
             gyro: three("gyro_")?,
+            ground_speed: ctx.real("ground_speed")?,
             airspeed: ctx.real("airspeed")?,
             angle_of_attack: ctx.real("angle_of_attack")?,
             on_ground: ctx.bool("on_ground")?,
