@@ -793,7 +793,22 @@ pub fn analyse(
             .collect();
         let full = design_fit.fit(&all);
         let mut weakest: Option<(Effect, f64)> = None;
+        let dt = fit.segments.first().map_or(0.0, |s| s.dt_s);
         for &effect in &selected_effects {
+            // Refinement can carry a coefficient out of its physical range (a lag that
+            // collapses to zero, a drag that turns negative): such an effect is dropped first.
+            let values = &theta[effect.range()];
+            let unphysical = match effect {
+                Effect::MotorLag => values[0] <= dt || values[0] > MAX_MOTOR_LAG_S,
+                _ if effect.expected_sign() == ExpectedSign::Positive => {
+                    values.iter().all(|v| *v <= 0.0)
+                }
+                _ => !plausible(effect, values),
+            };
+            if unphysical {
+                weakest = Some((effect, f64::NEG_INFINITY));
+                break;
+            }
             let own = columns_of(effect);
             let rest: Vec<usize> = all.iter().copied().filter(|c| !own.contains(c)).collect();
             // Without the effect: its present contribution (linearised) goes back into the
@@ -820,7 +835,7 @@ pub fn analyse(
         let Some((drop, _)) = weakest else { break };
         selected_effects.retain(|e| *e != drop);
         nested_notes.push(format!(
-            "{} was taken at an earlier step but is redundant once the others are in (backward check): dropped",
+            "{} was taken at an earlier step but is redundant or unphysical once the others are in and refined (backward check): dropped",
             drop.name()
         ));
         for index in drop.range() {
@@ -1046,7 +1061,7 @@ fn sign_check(
     if effect == Effect::MotorLag {
         // A lag shorter than one sample cannot be told from smoothing the speeds' noise.
         let dt = prepared.segments.first().map_or(0.0, |s| s.dt_s);
-        if value(0) - half(0) <= dt {
+        if value(0) - half(0) <= dt || value(0) > MAX_MOTOR_LAG_S {
             return (
                 false,
                 format!(
@@ -1096,6 +1111,13 @@ fn sign_check(
             }
         }
         ExpectedSign::Any => {
+            let values: Vec<f64> = (0..own.len()).map(value).collect();
+            if !plausible(effect, &values) {
+                return (
+                    false,
+                    format!("fitted values {values:?} outside the physically plausible range"),
+                );
+            }
             // Joint interval: Wald statistic of the effect's coefficients against chi^2 95 %.
             let k = own.len();
             let cov = DMatrix::from_fn(k, k, |a, b| fit.covariance[(offset + a, offset + b)]);
@@ -1114,6 +1136,24 @@ fn sign_check(
                 (false, "the joint 95 % region includes zero".into())
             }
         }
+    }
+}
+
+/// Longest motor time constant taken as physical (s): small-multirotor drives are 10-100 ms.
+const MAX_MOTOR_LAG_S: f64 = 0.3;
+
+/// Physically plausible ranges of the correction effects (relative errors of declared
+/// numbers within -50 % .. +100 %, centre of mass within 5 cm, wind below 20 m/s, IMU offsets
+/// below 2 m/s^2).
+fn plausible(effect: Effect, values: &[f64]) -> bool {
+    match effect {
+        Effect::ThrustCoefficientError | Effect::MassError | Effect::InertiaError => {
+            values.iter().all(|v| (-0.5..=1.0).contains(v))
+        }
+        Effect::CgOffset => values.iter().all(|v| v.abs() <= 0.05),
+        Effect::Wind => values.iter().map(|v| v * v).sum::<f64>().sqrt() <= 20.0,
+        Effect::ImuBias => values.iter().all(|v| v.abs() <= 2.0),
+        _ => true,
     }
 }
 
@@ -1294,4 +1334,40 @@ pub fn data_dir() -> PathBuf {
     std::env::var_os("MULTIROTOR_DATA_DIR")
         .map(PathBuf::from)
         .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data"))
+}
+
+/// The regression of the first selection step (declared model, every static candidate
+/// column, floor-normalised, fitting rows): columns, target and column names. The benchmark
+/// hands the same regression to PySINDy's STLSQ.
+pub fn first_step_regression(
+    preset: &Preset,
+    log: &FlightLog,
+    options: &Options,
+) -> Result<(Vec<Vec<f64>>, Vec<f64>, Vec<String>), AnalysisError> {
+    let base = preset.build()?.airframe;
+    let (fit_segments, _) = split_segments(std::slice::from_ref(log), &[], options.fit_fraction)?;
+    let zero = [0.0; model::PARAMETER_COUNT];
+    let declared = corrected_model(&base, &zero);
+    let rate = 1.0 / fit_segments[0].dt_s;
+    let decimation = ((rate / (2.0 * options.cutoff_hz)).floor() as usize).max(1);
+    let (fit, _) = Prepared::new(fit_segments, options, decimation, &declared);
+    let floor = noise_floor(&fit, &declared);
+    let coefficients: Vec<(Effect, usize)> = options
+        .candidates
+        .iter()
+        .filter(|e| !matches!(e, Effect::MotorLag | Effect::BatterySag))
+        .flat_map(|e| e.range().map(move |i| (*e, i)))
+        .collect();
+    let cols = columns(&fit, &base, &zero, &coefficients, &floor, options.threads);
+    let names = coefficients
+        .iter()
+        .map(|(e, i)| {
+            format!(
+                "{}.{}",
+                e.name(),
+                e.coefficient_names()[i - e.range().start]
+            )
+        })
+        .collect();
+    Ok((cols, fit.residual(&declared, &floor), names))
 }

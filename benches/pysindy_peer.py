@@ -1,0 +1,32 @@
+"""PySINDy's STLSQ on the same regression as the residual analysis (peer timing).
+
+Run `cargo bench --bench residual` first (it writes target/residual-bench/regression.csv),
+then, in a venv with pysindy from PyPI:
+    python3 -m venv /tmp/sindy && /tmp/sindy/bin/pip install pysindy
+    /tmp/sindy/bin/python benches/pysindy_peer.py
+"""
+import pathlib
+import time
+
+import numpy as np
+import pysindy as ps
+
+path = pathlib.Path(__file__).resolve().parent.parent / "target/residual-bench/regression.csv"
+data = np.loadtxt(path, delimiter=",", skiprows=1)
+names = path.read_text().splitlines()[0].split(",")[1:]
+y, x = data[:, 0], data[:, 1:]
+# Columns scaled to unit norm, as STLSQ thresholds need comparable columns.
+scale = np.linalg.norm(x, axis=0)
+scale[scale == 0] = 1.0
+xs = x / scale
+opt = ps.STLSQ(threshold=0.05, alpha=0.0, max_iter=20)
+best = float("inf")
+for _ in range(5):
+    t = time.perf_counter()
+    opt.fit(xs, y.reshape(-1, 1))
+    best = min(best, time.perf_counter() - t)
+coef = opt.coef_.ravel() / scale
+print(f"rows {x.shape[0]} columns {x.shape[1]}; STLSQ fit {best:.6f} s (best of 5)")
+for n, c in zip(names, coef):
+    if c != 0.0:
+        print(f"  {n}: {c:.4e}")
