@@ -64,6 +64,36 @@ pub fn full_throttle_power_w(vehicle: &Vehicle, voltage_v: f64) -> Result<f64, M
     Ok(voltage_v * motor.steady_current(speed))
 }
 
+/// Full-speed vertical thrust over weight with every motor at a terminal voltage.
+pub fn thrust_to_weight_at(vehicle: &Vehicle, voltage_v: f64) -> Result<f64, ModelError> {
+    let mut thrust = 0.0;
+    for (index, rotor) in vehicle.airframe.rotors.iter().enumerate() {
+        let motor = trim::motor_for_rotor(vehicle, index)?;
+        let speed = motor.steady_speed(voltage_v).min(rotor.max_speed_rad_s);
+        thrust += rotor.thrust_coefficient_n_s2 * speed * speed * rotor.axis.z.max(0.0);
+    }
+    Ok(thrust / (vehicle.airframe.mass_kg * vehicle.airframe.gravity_m_s2))
+}
+
+/// Terminal voltage of a full battery when every motor runs at full command: the fixed
+/// point of `v = OCV(1) - R_int * sum_i i_i(v)` (a contraction: the current grows slowly
+/// with the voltage).
+pub fn full_throttle_terminal_voltage(vehicle: &Vehicle) -> Result<f64, ModelError> {
+    let motors = (0..vehicle.airframe.rotor_count())
+        .map(|i| trim::motor_for_rotor(vehicle, i))
+        .collect::<Result<Vec<_>, _>>()?;
+    let open_circuit = vehicle.battery.open_circuit_voltage(1.0);
+    let mut voltage = open_circuit;
+    for _ in 0..200 {
+        let current: f64 = motors
+            .iter()
+            .map(|m| m.steady_current(m.steady_speed(voltage)))
+            .sum();
+        voltage = 0.5 * voltage + 0.5 * vehicle.battery.terminal_voltage(1.0, current);
+    }
+    Ok(voltage)
+}
+
 /// The static claims: (3-1) and Table 4-1.
 pub fn static_claims() -> Result<Vec<Claim>, ModelError> {
     let quad = Preset::shipped("syma-x5c")?.build()?;
@@ -103,20 +133,26 @@ pub fn static_claims() -> Result<Vec<Claim>, ModelError> {
     ));
     for voltage in [3.7, 4.2] {
         claims.push(Claim::new(
-            &format!("Table 4-1 motor power at full throttle, {voltage} V"),
+            &format!("Table 4-1 motor power at full throttle, {voltage} V at the terminals"),
             "<= 7.4 W",
             format!("{:.2} W", full_throttle_power_w(&quad, voltage)?),
-            "steady state of (2-64) at the full terminal voltage",
+            "steady state of (2-64) at that terminal voltage",
         ));
     }
+    let sagged = full_throttle_terminal_voltage(&quad)?;
     claims.push(Claim::new(
-        "hover margin (full-speed thrust / weight)",
-        "hovers on 3.7 V",
-        format!("{:.2}", hover.thrust_to_weight),
+        "Table 4-1 motor power at full throttle, full 1S cell",
+        "<= 7.4 W",
+        format!("{:.2} W", full_throttle_power_w(&quad, sagged)?),
         format!(
-            "hover terminal voltage {:.2} V per motor",
-            hover.voltages_v[0]
+            "all motors at full command from a full cell: the terminal voltage sags to {sagged:.2} V through the internal resistance"
         ),
+    ));
+    claims.push(Claim::new(
+        "hover margin: full-throttle thrust / weight at 3.7 V",
+        "hovers on 3.7 V",
+        format!("{:.2}", thrust_to_weight_at(&quad, 3.7)?),
+        format!("hover needs {:.2} V per motor", hover.voltages_v[0]),
     ));
     Ok(claims)
 }
