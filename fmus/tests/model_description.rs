@@ -1,0 +1,120 @@
+//! The committed `modelDescription/*.xml` are exactly what the model statements generate, the
+//! library registers every FMU the project ships, and the plant's ModelStructure states the
+//! direct feedthrough the issue asks for (specific force on rotor speeds; positions on none).
+
+mod common;
+
+use common::{model_ids, repository_root, EXPECTED_FMUS};
+
+fn generated() -> Vec<(String, String)> {
+    multirotor_fmus::registered_models()
+        .models()
+        .map(|d| {
+            let xml = d
+                .to_xml()
+                .unwrap_or_else(|e| panic!("{}: {e}", d.info.model_identifier));
+            (d.info.model_identifier.clone(), xml)
+        })
+        .collect()
+}
+
+#[test]
+fn every_shipped_fmu_is_registered_and_nothing_else() {
+    let mut ids = model_ids();
+    ids.sort();
+    let mut expected: Vec<String> = EXPECTED_FMUS.iter().map(|s| s.to_string()).collect();
+    expected.sort();
+    assert_eq!(
+        ids, expected,
+        "registered_models() and the test suite's EXPECTED_FMUS (fmus/tests/common) disagree: add a new FMU to both"
+    );
+}
+
+#[test]
+fn committed_model_descriptions_are_not_stale() {
+    let folder = repository_root().join("modelDescription");
+    let mut problems = Vec::new();
+    for (id, xml) in generated() {
+        let path = folder.join(format!("{id}.xml"));
+        match std::fs::read(&path) {
+            Err(e) => problems.push(format!("{}: {e}", path.display())),
+            Ok(bytes) if bytes != xml.as_bytes() => {
+                let committed = String::from_utf8_lossy(&bytes);
+                let line = committed
+                    .lines()
+                    .zip(xml.lines())
+                    .position(|(a, b)| a != b)
+                    .map_or_else(
+                        || "lengths differ".to_string(),
+                        |k| format!("first difference at line {}", k + 1),
+                    );
+                problems.push(format!("{} is stale ({line})", path.display()));
+            }
+            Ok(_) => {}
+        }
+    }
+    // A committed file whose model is gone is stale too.
+    let ids: Vec<String> = generated().into_iter().map(|(id, _)| id).collect();
+    for entry in std::fs::read_dir(&folder).expect("modelDescription/ exists") {
+        let path = entry.unwrap().path();
+        let stem = path.file_stem().unwrap().to_string_lossy().to_string();
+        if path.extension().is_some_and(|e| e == "xml") && !ids.contains(&stem) {
+            problems.push(format!(
+                "{} has no registered model (delete it)",
+                path.display()
+            ));
+        }
+    }
+    assert!(
+        problems.is_empty(),
+        "{}\nRun `cargo run --release -p fmu-build` and commit modelDescription/.",
+        problems.join("\n")
+    );
+}
+
+/// `dependencies="..."` of the output named `name` in the `<Outputs>` list, as indices.
+fn output_dependencies(xml: &str, def: &fmi_export::ModelDefinition, name: &str) -> Vec<usize> {
+    let index = def.variable(name).unwrap().index;
+    let start = xml.find("<Outputs>").expect("Outputs");
+    let end = xml.find("</Outputs>").expect("/Outputs");
+    let needle = format!("<Unknown index=\"{index}\" dependencies=\"");
+    let at = xml[start..end]
+        .find(&needle)
+        .unwrap_or_else(|| panic!("{name} (index {index}) not listed in <Outputs>"))
+        + start
+        + needle.len();
+    let list = &xml[at..at + xml[at..].find('"').unwrap()];
+    list.split_whitespace()
+        .map(|s| s.parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn plant_feedthrough_is_declared() {
+    for id in ["Quadrotor", "SixMotor"] {
+        let def = multirotor_fmus::registered_models()
+            .by_identifier(id)
+            .unwrap();
+        let xml = def.to_xml().unwrap();
+        let index = |n: &str| def.variable(n).unwrap().index;
+        let rotors = if id == "Quadrotor" { 4 } else { 6 };
+        let mut forcing: Vec<usize> = (1..=rotors)
+            .map(|i| index(&format!("rotor_speed_{i}")))
+            .collect();
+        forcing.extend(["wind_x", "wind_y", "wind_z"].map(index));
+        forcing.sort();
+        for a in ["ax", "ay", "az", "p_dot", "q_dot", "r_dot"] {
+            assert_eq!(
+                output_dependencies(&xml, def, a),
+                forcing,
+                "{id}: {a} depends on the rotor speeds and the wind"
+            );
+        }
+        for s in ["x", "y", "z", "phi", "qw", "vx", "u", "p", "r"] {
+            assert!(
+                output_dependencies(&xml, def, s).is_empty(),
+                "{id}: state output {s} has no direct feedthrough"
+            );
+        }
+    }
+}
