@@ -38,6 +38,24 @@ Thrust b W^2, times CT(J)/CT(0) when the advance-ratio effect is on (J = axial_a
 The voltage uses the current held during the last step, so it has no direct feedthrough (no algebraic loop with the motors). \
 The open-circuit voltage table comes from the preset.</p>"
         }
+        "QuadController" | "SixMotorController" => {
+            "<p><code>law = \"thesis\"</code>: the thesis's PD laws (chapter 4) with gains designed in closed form for the printed step times \
+(Kp = wn^2, Kd = 2 zeta wn, zeta = 0.9): quadrotor roll, pitch, yaw and altitude U3 = m (g + Kp e_z + Kd e_z')/(cos phi cos theta); six-motor x (pushers), z, roll, yaw, \
+plus a pitch hold the general model needs because the pushers sit below the centre of mass. \
+<code>law = \"cascaded\"</code>: position -> velocity (PI) -> attitude -> rate (PI) -> torque, with a speed limit, a tilt limit, \
+anti-windup by conditional integration, and the pushers giving the forward force of the six-motor design.</p>\
+<p>Both allocate the wrench through the pseudo-inverse of the airframe's motion matrix E_B (computed from the preset's rotor data), \
+yaw given up first when the rotors saturate; voltages are the steady-state inverse of the DC motor model (2-64) for the commanded speeds. \
+The controller is sampled once per communication step; its outputs depend directly on its inputs.</p>"
+        }
+        "StepReference" => {
+            "<p>Each reference holds <code>*_initial</code> and jumps to <code>*_final</code> at <code>step_time</code>. Outputs change only in fmi2DoStep.</p>"
+        }
+        "MissionPlanner" => {
+            "<p>The thesis's mission (1-7): phase 0 climbs at A to <code>cruise_altitude</code>; 1 turns to face B; 2 flies to B; \
+3 turns back to heading 0 once within <code>position_tolerance</code> of B and slower than 0.5 m/s; 4 descends; 5 has landed \
+(<code>arrival_time</code> is set). Phases advance in fmi2DoStep from the measured inputs; the outputs have no direct feedthrough.</p>"
+        }
         _ => "<p>See the project README.</p>",
     }
 }

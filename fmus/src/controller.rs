@@ -128,6 +128,65 @@ const CASCADED_FIELDS: [GainField; 5] = [
     ),
 ];
 
+/// Everything a controller instance is built from.
+#[derive(Debug, Clone, PartialEq)]
+struct Configuration {
+    preset_toml: String,
+    law: String,
+    cascaded_limits: Vec<f64>,
+}
+
+type Built = (Box<dyn Controller + Send>, Vec<DcMotor>);
+
+impl Configuration {
+    fn build<A: ControllerChoice>(&self) -> Result<Built, String> {
+        let preset = Preset::from_toml_str(&self.preset_toml, "controller preset")
+            .map_err(|e| e.to_string())?;
+        let vehicle = preset
+            .build()
+            .map_err(|e| format!("parameter `preset` = {:?}: {e}", preset.name))?;
+        if vehicle.airframe.rotor_count() != A::ROTOR_COUNT {
+            return Err(format!(
+                "parameter `preset` = {:?} has {} rotors; the {} FMU drives {}",
+                preset.name,
+                vehicle.airframe.rotor_count(),
+                A::CONTROLLER_IDENTIFIER,
+                A::ROTOR_COUNT
+            ));
+        }
+        let motors = (0..A::ROTOR_COUNT)
+            .map(|i| trim::motor_for_rotor(&vehicle, i))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| e.to_string())?;
+        let controller: Box<dyn Controller + Send> = match self.law.as_str() {
+            "cascaded" => {
+                let mut gains = CascadedGains::default();
+                for ((_, _, _, _, set), value) in CASCADED_FIELDS.iter().zip(&self.cascaded_limits)
+                {
+                    set(&mut gains, *value);
+                }
+                Box::new(
+                    CascadedController::new(&vehicle.airframe, gains).map_err(|e| e.to_string())?,
+                )
+            }
+            "thesis" if A::SIX_MOTOR_LAW => Box::new(
+                ThesisSixMotorController::new(&vehicle.airframe, ThesisSixMotorGains::thesis())
+                    .map_err(|e| e.to_string())?,
+            ),
+            "thesis" => Box::new(
+                ThesisQuadController::new(&vehicle.airframe, ThesisQuadGains::thesis())
+                    .map_err(|e| e.to_string())?,
+            ),
+            other => {
+                return Err(format!(
+                    "parameter `law` = {other:?} is not a law: allowed \"cascaded\" or \"thesis\""
+                ))
+            }
+        };
+        Ok((controller, motors))
+    }
+}
+
 pub struct ControllerModel<A: ControllerChoice> {
     preset: StrRef,
     law: StrRef,
@@ -140,6 +199,9 @@ pub struct ControllerModel<A: ControllerChoice> {
     resource_dir: Option<std::path::PathBuf>,
     controller: Option<Box<dyn Controller + Send>>,
     motors: Vec<DcMotor>,
+    /// What the controller was built from (the preset as TOML, the law, the cascaded limits):
+    /// part of the serialised state, so that a state restores into a fresh instance.
+    configuration: Option<Configuration>,
     /// Sample period used for the outputs at a communication point: the last step size
     /// (the default experiment's step before the first step).
     sample_period_s: f64,
@@ -344,61 +406,40 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
             resource_dir: ctx.resource_dir.map(|p| p.to_path_buf()),
             controller: None,
             motors: Vec::new(),
+            configuration: None,
             sample_period_s: 1e-3,
             _airframe: PhantomData,
         })
     }
 
+    /// The voltages are InitialUnknowns: in Initialization Mode they follow from the present
+    /// parameters and inputs (so that the motor currents, and the battery's initial sag, are
+    /// those of the commanded speeds, not of 0 V). Building the controller is idempotent
+    /// before the first step, so this is the same as leaving Initialization Mode now.
+    fn evaluate_initial(&mut self, values: &mut Values, log: &Logger) -> Result<(), String> {
+        self.exit_initialization(values, log)
+    }
+
     fn exit_initialization(&mut self, values: &mut Values, _log: &Logger) -> Result<(), String> {
         let name = values.str(self.preset).to_string();
-        let preset = resources::load_preset(&name, self.resource_dir.as_deref())?;
-        let mut preset = preset;
+        let mut preset = resources::load_preset(&name, self.resource_dir.as_deref())?;
         preset.body.aerodynamics_table = resources::resolve_aero_table(
             &preset.body.aerodynamics_table,
             self.resource_dir.as_deref(),
         );
-        let vehicle = preset
-            .build()
-            .map_err(|e| format!("parameter `preset` = {name:?}: {e}"))?;
-        if vehicle.airframe.rotor_count() != A::ROTOR_COUNT {
-            return Err(format!(
-                "parameter `preset` = {name:?} has {} rotors; the {} FMU drives {}",
-                vehicle.airframe.rotor_count(),
-                A::CONTROLLER_IDENTIFIER,
-                A::ROTOR_COUNT
-            ));
-        }
-        self.motors = (0..A::ROTOR_COUNT)
-            .map(|i| trim::motor_for_rotor(&vehicle, i))
-            .collect::<Result<_, _>>()
-            .map_err(|e| e.to_string())?;
-        let law = values.str(self.law).to_string();
-        let controller: Box<dyn Controller + Send> = match law.as_str() {
-            "cascaded" => {
-                let mut gains = CascadedGains::default();
-                for ((_, _, _, _, set), handle) in CASCADED_FIELDS.iter().zip(&self.cascaded_fields)
-                {
-                    set(&mut gains, values.real(*handle));
-                }
-                Box::new(
-                    CascadedController::new(&vehicle.airframe, gains).map_err(|e| e.to_string())?,
-                )
-            }
-            "thesis" if A::SIX_MOTOR_LAW => Box::new(
-                ThesisSixMotorController::new(&vehicle.airframe, ThesisSixMotorGains::thesis())
-                    .map_err(|e| e.to_string())?,
-            ),
-            "thesis" => Box::new(
-                ThesisQuadController::new(&vehicle.airframe, ThesisQuadGains::thesis())
-                    .map_err(|e| e.to_string())?,
-            ),
-            other => {
-                return Err(format!(
-                    "parameter `law` = {other:?} is not a law: allowed \"cascaded\" or \"thesis\""
-                ))
-            }
+        let configuration = Configuration {
+            preset_toml: preset.to_toml_string(),
+            law: values.str(self.law).to_string(),
+            cascaded_limits: self
+                .cascaded_fields
+                .iter()
+                .map(|h| values.real(*h))
+                .collect(),
         };
+        let (controller, motors) = configuration.build::<A>()?;
         self.controller = Some(controller);
+        self.motors = motors;
+        self.configuration = Some(configuration);
         self.evaluate(values)
     }
 
@@ -420,20 +461,28 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
     fn serialize_state(&self, out: &mut Vec<u8>) {
         let mut writer = StateWriter::new(out);
         writer.f64(self.sample_period_s);
-        match &self.controller {
-            Some(controller) => {
+        match (&self.controller, &self.configuration) {
+            (Some(controller), Some(configuration)) => {
                 writer.bool(true);
+                writer.str(&configuration.preset_toml);
+                writer.str(&configuration.law);
+                writer.f64s(&configuration.cascaded_limits);
                 writer.f64s(&controller.state());
             }
-            None => writer.bool(false),
+            _ => writer.bool(false),
         }
     }
 
     fn deserialize_state(&mut self, bytes: &[u8]) -> Result<(), String> {
         let mut reader = StateReader::new(bytes);
         let period = reader.f64()?;
-        let state = if reader.bool()? {
-            Some(reader.f64s_vec()?)
+        let saved = if reader.bool()? {
+            let configuration = Configuration {
+                preset_toml: reader.string()?,
+                law: reader.string()?,
+                cascaded_limits: reader.f64s_vec()?,
+            };
+            Some((configuration, reader.f64s_vec()?))
         } else {
             None
         };
@@ -443,12 +492,25 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
                 "the saved sample period {period} is not a positive number"
             ));
         }
-        match (state, self.controller.as_mut()) {
-            (Some(state), Some(controller)) => controller.set_state(&state)?,
-            (Some(_), None) => {
-                return Err("the state was saved after initialisation; initialise this instance with the same parameters first".into())
+        match saved {
+            Some((configuration, state)) => {
+                if self.configuration.as_ref() != Some(&configuration) || self.controller.is_none()
+                {
+                    let (controller, motors) = configuration.build::<A>()?;
+                    self.controller = Some(controller);
+                    self.motors = motors;
+                    self.configuration = Some(configuration);
+                }
+                self.controller
+                    .as_mut()
+                    .expect("built above")
+                    .set_state(&state)?;
             }
-            (None, _) => {}
+            None => {
+                self.controller = None;
+                self.motors.clear();
+                self.configuration = None;
+            }
         }
         self.sample_period_s = period;
         Ok(())

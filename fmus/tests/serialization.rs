@@ -17,10 +17,18 @@ use common::{
 const DT: f64 = 1e-3;
 const BEFORE: usize = 150;
 const AFTER: usize = 200;
-/// Models whose serialized state restores into a never-initialized instance. The controllers
-/// are not in it: they refuse that with "initialise this instance with the same parameters
-/// first" (their state holds the integrators, not the configuration).
-const COLD_RESTORE: &[&str] = &["Quadrotor", "SixMotor", "Motor", "Battery"];
+/// Models whose serialized state restores into a never-initialized instance: all of them (the
+/// models carry their configuration in their state, the layer carries the parameters).
+const COLD_RESTORE: &[&str] = &[
+    "Quadrotor",
+    "SixMotor",
+    "Motor",
+    "Battery",
+    "QuadController",
+    "SixMotorController",
+    "StepReference",
+    "MissionPlanner",
+];
 
 fn case_json(id: &str) -> String {
     let def = multirotor_fmus::registered_models()
