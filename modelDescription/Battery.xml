@@ -77,7 +77,7 @@
       <Real unit="A" start="0"/>
     </ScalarVariable>
     <!-- Index 12 -->
-    <ScalarVariable name="voltage" valueReference="9" description="Terminal voltage OCV(soc) - R_int i, with the current held during the last step" causality="output" variability="continuous">
+    <ScalarVariable name="voltage" valueReference="9" description="Terminal voltage OCV(soc) - R_int i, i the mean of the currents held during the last two steps (stable with saturated motor drivers)" causality="output" variability="continuous">
       <Real unit="V"/>
     </ScalarVariable>
     <!-- Index 13 -->

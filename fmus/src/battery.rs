@@ -3,7 +3,7 @@
 //!
 //! Inputs `current_1`..`current_6` (A, one per motor; unconnected ones stay 0) are summed
 //! inside the FMU, so plain SSP connections wire any of our systems. The terminal voltage at
-//! the end of a step is `OCV(soc) - R_int * i` with the current held during that step: the
+//! the end of a step is `OCV(soc) - R_int * i` with `i` the mean current held during the last two steps: the
 //! voltage does not depend on the present inputs directly, which breaks the algebraic loop
 //! battery -> motor -> battery in a co-simulation (the sag lags by one communication step).
 //! When the charge is used up the state of charge stays at 0, a warning is logged and the
@@ -36,11 +36,24 @@ pub struct Battery {
     soc: f64,
     /// Current held during the last step (A): the voltage sag uses it.
     held_current_a: f64,
+    /// Current held during the step before the last one (A).
+    previous_current_a: f64,
     energy_j: f64,
     empty_reported: bool,
 }
 
 impl Battery {
+    /// The current the terminal voltage sags with: the mean of the currents held over the last
+    /// two steps. With only the last step's current, the loop battery voltage -> saturated
+    /// motor drivers (terminal voltage = supply) -> current -> voltage, closed with one step of
+    /// delay, has the gain g = R_int * sum(1 / R_motor) per step and oscillates with period 2 h
+    /// and growing amplitude when g > 1 (four 0.47 Ohm motors on 0.12 Ohm: g = 1.02, at every
+    /// full-throttle take-off); with the two-step mean the loop is stable for g < 2 at any step
+    /// size, and the steady voltage is unchanged.
+    fn sag_current_a(&self) -> f64 {
+        0.5 * (self.held_current_a + self.previous_current_a)
+    }
+
     fn total_input_current(&self, values: &Values) -> f64 {
         self.currents.iter().map(|h| values.real(*h)).sum()
     }
@@ -49,7 +62,7 @@ impl Battery {
         let Some(battery) = &self.battery else { return };
         values.set_real(
             self.voltage,
-            battery.terminal_voltage(self.soc, self.held_current_a),
+            battery.terminal_voltage(self.soc, self.sag_current_a()),
         );
         values.set_real(self.state_of_charge, self.soc);
         values.set_real(self.total_current, self.total_input_current(values));
@@ -100,7 +113,7 @@ impl FmuModel for Battery {
                     .description(format!("Current drawn by motor {i} (0 when unconnected)")),
             );
         }
-        variables.push(Variable::output("voltage").unit("V").description("Terminal voltage OCV(soc) - R_int i, with the current held during the last step").depends_on(&none));
+        variables.push(Variable::output("voltage").unit("V").description("Terminal voltage OCV(soc) - R_int i, i the mean of the currents held during the last two steps (stable with saturated motor drivers)").depends_on(&none));
         variables.push(
             Variable::output("state_of_charge")
                 .unit("1")
@@ -143,9 +156,18 @@ impl FmuModel for Battery {
             battery: None,
             soc: 1.0,
             held_current_a: 0.0,
+            previous_current_a: 0.0,
             energy_j: 0.0,
             empty_reported: false,
         })
+    }
+
+    /// Outputs are InitialUnknowns: in Initialization Mode they are the initial values that
+    /// the present parameters give (a master reads them before fmi2ExitInitializationMode and
+    /// passes them on, e.g. the attitude quaternion to a controller). Setting up is
+    /// idempotent, so this is the same as leaving Initialization Mode now.
+    fn evaluate_initial(&mut self, values: &mut Values, log: &Logger) -> Result<(), String> {
+        self.exit_initialization(values, log)
     }
 
     fn exit_initialization(&mut self, values: &mut Values, _log: &Logger) -> Result<(), String> {
@@ -182,6 +204,7 @@ impl FmuModel for Battery {
             .map_err(|e| format!("{e} (preset {name:?} with the parameters set by the host)"))?;
         self.soc = battery.parameters.initial_state_of_charge;
         self.held_current_a = self.total_input_current(values);
+        self.previous_current_a = self.held_current_a;
         self.energy_j = 0.0;
         self.empty_reported = false;
         self.battery = Some(battery);
@@ -202,6 +225,7 @@ impl FmuModel for Battery {
         let terminal = battery.terminal_voltage(self.soc, current);
         self.energy_j += terminal * current * h;
         self.soc = battery.step(self.soc, current, h);
+        self.previous_current_a = self.held_current_a;
         self.held_current_a = current;
         if self.soc == 0.0 && current > 0.0 && !self.empty_reported {
             log.warning(format_args!("battery empty at t = {} s: state of charge held at 0, the voltage follows the empty-cell curve", t + h));
@@ -225,7 +249,12 @@ impl FmuModel for Battery {
             writer.f64s(&p.ocv_soc);
             writer.f64s(&p.ocv_per_cell_v);
         }
-        writer.f64s(&[self.soc, self.held_current_a, self.energy_j]);
+        writer.f64s(&[
+            self.soc,
+            self.held_current_a,
+            self.energy_j,
+            self.previous_current_a,
+        ]);
         writer.bool(self.empty_reported);
     }
 
@@ -252,7 +281,7 @@ impl FmuModel for Battery {
         } else {
             None
         };
-        let mut a = [0.0; 3];
+        let mut a = [0.0; 4];
         reader.f64s_into(&mut a)?;
         let empty_reported = reader.bool()?;
         reader.finish()?;
@@ -263,7 +292,12 @@ impl FmuModel for Battery {
             );
         }
         self.battery = battery;
-        (self.soc, self.held_current_a, self.energy_j) = (a[0], a[1], a[2]);
+        (
+            self.soc,
+            self.held_current_a,
+            self.energy_j,
+            self.previous_current_a,
+        ) = (a[0], a[1], a[2], a[3]);
         self.empty_reported = empty_reported;
         Ok(())
     }

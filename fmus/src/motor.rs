@@ -355,6 +355,14 @@ impl FmuModel for Motor {
         })
     }
 
+    /// Outputs are InitialUnknowns: in Initialization Mode they are the initial values that
+    /// the present parameters give (a master reads them before fmi2ExitInitializationMode and
+    /// passes them on, e.g. the attitude quaternion to a controller). Setting up is
+    /// idempotent, so this is the same as leaving Initialization Mode now.
+    fn evaluate_initial(&mut self, values: &mut Values, log: &Logger) -> Result<(), String> {
+        self.exit_initialization(values, log)
+    }
+
     fn exit_initialization(&mut self, values: &mut Values, _log: &Logger) -> Result<(), String> {
         let motor = self.configure(values)?;
         let start = values.real(self.rotor_speed_start);

@@ -127,6 +127,12 @@ impl FmuModel for StepReference {
         })
     }
 
+    /// The references are InitialUnknowns: in Initialization Mode they are already the
+    /// initial references (a controller evaluated there must not see 0).
+    fn evaluate_initial(&mut self, values: &mut Values, log: &Logger) -> Result<(), String> {
+        self.exit_initialization(values, log)
+    }
+
     fn exit_initialization(&mut self, values: &mut Values, _log: &Logger) -> Result<(), String> {
         // Before the first step the references hold their initial values (the step happens at
         // step_time, after the start).
@@ -315,6 +321,12 @@ impl FmuModel for MissionPlanner {
             phase: Phase::TakeOff,
             arrival_time_s: 0.0,
         })
+    }
+
+    /// The references are InitialUnknowns: in Initialization Mode they are already the
+    /// initial references (a controller evaluated there must not see 0).
+    fn evaluate_initial(&mut self, values: &mut Values, log: &Logger) -> Result<(), String> {
+        self.exit_initialization(values, log)
     }
 
     fn exit_initialization(&mut self, values: &mut Values, _log: &Logger) -> Result<(), String> {
