@@ -57,6 +57,147 @@ pub fn forward_thrust_ratio(quad: &Vehicle, six_motor: &Vehicle, pitch_rad: f64)
         / forward_force_at_pitch(quad, speed, pitch_rad)
 }
 
+/// One airspeed of the (3-1) sweep: forward flight at `pitch` nose-down, every rotor at the
+/// same speed, the advance-ratio effect on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ForwardThrustPoint {
+    /// Airspeed along world +x (no wind: the vehicle flies forward at this speed) (m/s).
+    pub airspeed_m_s: f64,
+    /// World-x component of the rotor forces (N): the quadrotor's, the six-motor's.
+    pub quad_force_n: f64,
+    pub six_motor_force_n: f64,
+    /// Net forward acceleration (m/s^2): world-x of rotor plus body aerodynamic force over
+    /// the mass (gravity has no x component).
+    pub quad_acceleration_m_s2: f64,
+    pub six_motor_acceleration_m_s2: f64,
+    /// `six_motor_force_n / quad_force_n`, to set beside the thesis's static 2.92.
+    pub force_ratio: f64,
+}
+
+/// The vehicle with the advance-ratio effect switched on; a vehicle whose preset gives no
+/// coefficients takes `fallback`'s (c1, c2) (the shipped quadrotor and six-motor presets
+/// have the same 85 mm propeller; only six-motor carries the UIUC fit).
+pub fn with_advance_ratio(vehicle: &Vehicle, fallback: (f64, f64)) -> Vehicle {
+    let mut v = vehicle.clone();
+    let a = &mut v.airframe.effects.advance_ratio;
+    if a.ct_ratio_linear == 0.0 && a.ct_ratio_quadratic == 0.0 {
+        a.ct_ratio_linear = fallback.0;
+        a.ct_ratio_quadratic = fallback.1;
+    }
+    a.enabled = true;
+    v
+}
+
+/// World-x rotor force and net forward acceleration of `vehicle` pitched `pitch_rad`
+/// nose-down, flying at `airspeed_m_s` along world +x, all rotors at `rotor_speed_rad_s`
+/// (body rates zero, far from the floor), with the vehicle's enabled effects.
+pub fn forward_force_in_flight(
+    vehicle: &Vehicle,
+    rotor_speed_rad_s: f64,
+    pitch_rad: f64,
+    airspeed_m_s: f64,
+) -> (f64, f64) {
+    let airframe = &vehicle.airframe;
+    let attitude = UnitQuaternion::from_euler_angles(0.0, pitch_rad, 0.0);
+    let to_body = attitude.inverse();
+    let airspeed_body = to_body * Vector3::new(airspeed_m_s, 0.0, 0.0);
+    let environment = crate::airframe::RotorEnvironment {
+        airspeed_body_m_s: airspeed_body,
+        angular_velocity_body_rad_s: Vector3::zeros(),
+        height_m: 1e3,
+        world_up_in_body: to_body * Vector3::z(),
+    };
+    let speeds = vec![rotor_speed_rad_s; airframe.rotor_count()];
+    let rotors = airframe.rotor_wrench(&speeds, &environment).force_n;
+    let body = airframe.body_wrench(&airspeed_body).force_n;
+    let rotor_x = (attitude * rotors).x;
+    let net_x = (attitude * (rotors + body)).x;
+    (rotor_x, net_x / airframe.mass_kg)
+}
+
+/// (3-1) as a function of airspeed: both vehicles at `pitch_rad` nose-down, every rotor at the
+/// steady speed of its motor at full voltage (`max_voltage_v`, the largest forward force),
+/// advance ratio on for both (`with_advance_ratio` with six-motor's UIUC coefficients).
+pub fn forward_thrust_sweep(
+    quad: &Vehicle,
+    six_motor: &Vehicle,
+    pitch_rad: f64,
+    airspeeds_m_s: &[f64],
+) -> Result<Vec<ForwardThrustPoint>, ModelError> {
+    let a = &six_motor.airframe.effects.advance_ratio;
+    let fallback = (a.ct_ratio_linear, a.ct_ratio_quadratic);
+    let quad = with_advance_ratio(quad, fallback);
+    let six = with_advance_ratio(six_motor, fallback);
+    let full_speed = |v: &Vehicle| -> Result<f64, ModelError> {
+        let motor = trim::motor_for_rotor(v, 0)?;
+        Ok(motor
+            .steady_speed(motor.parameters.max_voltage_v)
+            .min(v.airframe.rotors[0].max_speed_rad_s))
+    };
+    let (wq, ws) = (full_speed(&quad)?, full_speed(&six)?);
+    Ok(airspeeds_m_s
+        .iter()
+        .map(|&v| {
+            let (fq, aq) = forward_force_in_flight(&quad, wq, pitch_rad, v);
+            let (fs, as_) = forward_force_in_flight(&six, ws, pitch_rad, v);
+            ForwardThrustPoint {
+                airspeed_m_s: v,
+                quad_force_n: fq,
+                six_motor_force_n: fs,
+                quad_acceleration_m_s2: aq,
+                six_motor_acceleration_m_s2: as_,
+                force_ratio: fs / fq,
+            }
+        })
+        .collect())
+}
+
+/// The sweep of [`forward_thrust_sweep`] on the consistent presets, 15 deg, 0..15 m/s in 1 m/s.
+pub fn forward_thrust_sweep_consistent() -> Result<Vec<ForwardThrustPoint>, ModelError> {
+    let quad = Preset::shipped("syma-x5c")?.build()?;
+    let six = Preset::shipped("six-motor")?.build()?;
+    let speeds: Vec<f64> = (0..=15).map(|v| v as f64).collect();
+    forward_thrust_sweep(&quad, &six, 15f64.to_radians(), &speeds)
+}
+
+/// The sweep as CSV (`airspeed_m_s, quad_force_n, six_motor_force_n, quad_acceleration_m_s2,
+/// six_motor_acceleration_m_s2, force_ratio, thesis_static_ratio`).
+pub fn forward_thrust_csv(points: &[ForwardThrustPoint]) -> String {
+    let mut out = String::from("airspeed_m_s,quad_force_n,six_motor_force_n,quad_acceleration_m_s2,six_motor_acceleration_m_s2,force_ratio,thesis_static_ratio\n");
+    for p in points {
+        out.push_str(&format!(
+            "{},{},{},{},{},{},2.92\n",
+            p.airspeed_m_s,
+            p.quad_force_n,
+            p.six_motor_force_n,
+            p.quad_acceleration_m_s2,
+            p.six_motor_acceleration_m_s2,
+            p.force_ratio
+        ));
+    }
+    out
+}
+
+/// The sweep as an aligned text table.
+pub fn forward_thrust_table(points: &[ForwardThrustPoint]) -> String {
+    let mut out = String::from(
+        "(3-1) forward thrust at 15 deg nose-down, full throttle, advance ratio on (thesis: static ratio 2.92)\n\
+         airspeed m/s | quad F_x N | six F_x N | quad a_x m/s2 | six a_x m/s2 | ratio six/quad\n",
+    );
+    for p in points {
+        out.push_str(&format!(
+            "{:>12.1} | {:>10.4} | {:>9.4} | {:>13.3} | {:>12.3} | {:>14.3}\n",
+            p.airspeed_m_s,
+            p.quad_force_n,
+            p.six_motor_force_n,
+            p.quad_acceleration_m_s2,
+            p.six_motor_acceleration_m_s2,
+            p.force_ratio
+        ));
+    }
+    out
+}
+
 /// Steady electrical power of one motor at a terminal voltage (W).
 pub fn full_throttle_power_w(vehicle: &Vehicle, voltage_v: f64) -> Result<f64, ModelError> {
     let motor = trim::motor_for_rotor(vehicle, 0)?;

@@ -21,7 +21,9 @@ pub mod archive;
 pub mod error;
 pub mod fmu;
 mod fmulog;
+pub mod report;
 pub mod results;
+pub mod shipped;
 pub mod ssp;
 pub mod system;
 
