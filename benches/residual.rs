@@ -33,9 +33,44 @@ fn main() {
     let log = FlightLog::parse(&text, "bench.csv", None).unwrap();
     let read = t1.elapsed().as_secs_f64();
     let options = Options::default();
+    // For profiling: `RESIDUAL_BENCH_REPEAT=N` runs the analysis N times and stops.
+    if let Some(n) = std::env::var("RESIDUAL_BENCH_REPEAT")
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+    {
+        let t = Instant::now();
+        for _ in 0..n {
+            std::hint::black_box(analyse(&declared, &[log.clone()], &[], &options).unwrap());
+        }
+        println!(
+            "analyse x{n}: {:.3} s each",
+            t.elapsed().as_secs_f64() / n as f64
+        );
+        return;
+    }
+    // The machine is shared: the best of a few runs, and the CPU time (all threads), which
+    // other load inflates less than the wall time.
+    let mut analysed = f64::INFINITY;
+    let mut cpu = f64::INFINITY;
+    let mut analysis = None;
+    for _ in 0..3 {
+        let (t2, c2) = (Instant::now(), cpu_time_s());
+        analysis = Some(analyse(&declared, &[log.clone()], &[], &options).unwrap());
+        analysed = analysed.min(t2.elapsed().as_secs_f64());
+        cpu = cpu.min(cpu_time_s() - c2);
+    }
+    let analysis = analysis.unwrap();
+    let single = Options {
+        threads: 1,
+        ..options.clone()
+    };
+    let (t2, c2) = (Instant::now(), cpu_time_s());
+    analyse(&declared, &[log.clone()], &[], &single).unwrap();
+    let (analysed_1, cpu_1) = (t2.elapsed().as_secs_f64(), cpu_time_s() - c2);
     let t2 = Instant::now();
-    let analysis = analyse(&declared, &[log.clone()], &[], &options).unwrap();
-    let analysed = t2.elapsed().as_secs_f64();
+    let reread = FlightLog::parse(&text, "bench.csv", None).unwrap();
+    analyse(&declared, &[reread], &[], &options).unwrap();
+    let end_to_end = t2.elapsed().as_secs_f64();
     let t3 = Instant::now();
     let (columns, y, names) = first_step_regression(&declared, &log, &options).unwrap();
     let regression = t3.elapsed().as_secs_f64();
@@ -66,7 +101,12 @@ fn main() {
     }
     println!("samples: {}", log.len());
     println!("simulate: {generated:.3} s, read CSV: {read:.3} s");
-    println!("analyse (whole pipeline, fit + held-out, report data): {analysed:.3} s");
+    println!(
+        "analyse (whole pipeline, fit + held-out, report data): {analysed:.3} s wall (best of 3, {} threads), {cpu:.3} s CPU",
+        options.threads
+    );
+    println!("analyse, one thread: {analysed_1:.3} s wall, {cpu_1:.3} s CPU");
+    println!("read CSV + analyse: {end_to_end:.3} s wall");
     println!("first-step regression ({} rows x {} columns): build {regression:.3} s, weighted LS solve {:.6} s", y.len(), columns.len(), solve);
     println!(
         "selected: {:?}",
@@ -80,4 +120,19 @@ fn main() {
         "regression written to {}",
         dir.join("regression.csv").display()
     );
+}
+
+/// CPU time of the process so far (user + system, every thread), from /proc/self/stat.
+fn cpu_time_s() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    // Fields after the parenthesised command name; utime and stime are the 14th and 15th.
+    let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| {
+        fields
+            .get(i)
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
+    (ticks(11) + ticks(12)) / 100.0
 }

@@ -489,13 +489,47 @@ pub fn replace_rotor_outliers(speeds: &mut [Vec<f64>]) -> usize {
 
 /// Centred running median with half window `h` (shrinking at the ends).
 pub fn running_median(series: &[f64], h: usize) -> Vec<f64> {
+    // The window (shortened at the ends) kept sorted: one removal and one insertion a step.
     let n = series.len();
-    let mut window = Vec::with_capacity(2 * h + 1);
-    (0..n)
-        .map(|k| {
-            window.clear();
-            window.extend_from_slice(&series[k.saturating_sub(h)..(k + h + 1).min(n)]);
-            median(&mut window)
-        })
-        .collect()
+    let mut window: Vec<f64> = Vec::with_capacity(2 * h + 2);
+    let (mut lo, mut hi) = (0, 0); // window = series[lo..hi]
+    let mut out = Vec::with_capacity(n);
+    for k in 0..n {
+        let (new_lo, new_hi) = (k.saturating_sub(h), (k + h + 1).min(n));
+        while hi < new_hi {
+            let v = series[hi];
+            let at = window.partition_point(|x| x.total_cmp(&v).is_lt());
+            window.insert(at, v);
+            hi += 1;
+        }
+        while lo < new_lo {
+            let v = series[lo];
+            let at = window.partition_point(|x| x.total_cmp(&v).is_lt());
+            window.remove(at);
+            lo += 1;
+        }
+        out.push(window[window.len() / 2]);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn running_median_equals_the_median_of_each_window() {
+        let series: Vec<f64> = (0..300)
+            .map(|k| ((k * 37 % 101) as f64 * 0.3).sin() + if k % 50 == 7 { 9.0 } else { 0.0 })
+            .collect();
+        for h in [0, 1, 5] {
+            let fast = running_median(&series, h);
+            for k in 0..series.len() {
+                let mut window =
+                    series[k.saturating_sub(h)..(k + h + 1).min(series.len())].to_vec();
+                assert_eq!(fast[k], median(&mut window), "h {h} k {k}");
+            }
+        }
+        assert!(running_median(&[], 3).is_empty());
+    }
 }

@@ -10,10 +10,12 @@
 //! equation with the coefficient factored out; the non-linear ones (ground effect, advance
 //! ratio, wind, motor lag) are re-linearised at the fitted value by Gauss-Newton steps.
 
-use crate::airframe::Airframe;
-use crate::dynamics::{Multirotor, PlantInputs, RigidBodyState};
+use crate::aero::BodyAerodynamics;
+use crate::airframe::{Airframe, RotorEnvironment};
+use crate::dynamics::{Multirotor, RigidBodyState};
 use crate::flight_log::FlightLog;
 use nalgebra::{UnitQuaternion, Vector3};
+use std::borrow::Cow;
 
 /// The six compared channels and their units.
 pub const CHANNELS: [&str; 6] = ["ax", "ay", "az", "p_dot", "q_dot", "r_dot"];
@@ -88,6 +90,39 @@ impl Effect {
 
     pub fn from_name(name: &str) -> Option<Effect> {
         Effect::ALL.into_iter().find(|e| e.name() == name)
+    }
+
+    /// The effect a coefficient of the library's parameter vector belongs to.
+    pub fn of_index(index: usize) -> Option<Effect> {
+        Effect::ALL.into_iter().find(|e| e.range().contains(&index))
+    }
+
+    /// Whether this effect's regressor columns (the derivatives of the predictions with
+    /// respect to its coefficients) change when a coefficient of `other` changes. Read off
+    /// the model's equations (`Airframe::rotor_wrench`, `body_wrench`, `Multirotor::evaluate`):
+    /// the accelerometer offset is added last and its column is a constant; the in-plane rotor
+    /// drag and the body's parasitic drag are added to the force (and the drag's moment) and
+    /// are linear in their coefficients, so neither the thrust-path effects nor each other
+    /// move their columns; the thrust-path effects (inflow, advance ratio, ground effect,
+    /// thrust coefficient) act on one another; mass, inertia, centre of mass, wind, motor lag
+    /// and battery sag reach every term. Conservative: `true` whenever unsure. The analysis
+    /// re-computes a column only when an effect it depends on has moved.
+    pub fn column_depends_on(self, other: Effect) -> bool {
+        use Effect::*;
+        if self == ImuBias || other == ImuBias {
+            return false;
+        }
+        match self {
+            ParasiticDrag => matches!(other, Wind | MassError),
+            RotorDrag => matches!(
+                other,
+                MassError | InertiaError | CgOffset | Wind | MotorLag | BatterySag
+            ),
+            InducedInflow | AdvanceRatio | GroundEffect | ThrustCoefficientError => {
+                !matches!(other, RotorDrag | ParasiticDrag)
+            }
+            _ => true,
+        }
     }
 
     /// Coefficient names with units, in the order of [`Effect::range`].
@@ -282,6 +317,14 @@ pub struct Segment {
     /// Samples usable for the equation error (in flight).
     pub in_flight: Vec<bool>,
     pub has_position: bool,
+    /// Rotor speeds, sample-major (`speeds[k][r]` at `k * rotors + r`), for the hot loops.
+    speeds_flat: Vec<f64>,
+    rotors: usize,
+    /// World up axis in the body frame at every sample.
+    world_up_in_body: Vec<Vector3<f64>>,
+    /// Body aerodynamic force in still air at every sample, for the aerodynamics it was
+    /// computed with (see [`Segment::cache_still_air`]).
+    still_air: Option<(BodyAerodynamics, f64, Vec<Vector3<f64>>)>,
 }
 
 impl Segment {
@@ -322,6 +365,12 @@ impl Segment {
         let vbat_reference_v = log.vbat_v.as_ref().map_or(0.0, |v| {
             super::synthetic::vbat_reference(v.iter().sum::<f64>() / v.len().max(1) as f64)
         });
+        let rotors = part.rotor_speeds_rad_s.first().map_or(0, |w| w.len());
+        let speeds_flat = part.rotor_speeds_rad_s.concat();
+        let world_up_in_body = states
+            .iter()
+            .map(|s| s.attitude.inverse() * Vector3::z())
+            .collect();
         Segment {
             source: log.source.clone(),
             first_sample: range.start,
@@ -335,7 +384,31 @@ impl Segment {
             gyro_raw,
             in_flight,
             has_position: log.position_m.is_some(),
+            speeds_flat,
+            rotors,
+            world_up_in_body,
+            still_air: None,
         }
+    }
+
+    /// Computes the body's aerodynamic force in still air at every sample once: the
+    /// predictions of every corrected model without wind (and with the same aerodynamics)
+    /// reuse it.
+    pub fn cache_still_air(&mut self, airframe: &Airframe) {
+        let forces = self
+            .states
+            .iter()
+            .map(|s| {
+                airframe
+                    .aerodynamics
+                    .force(&s.velocity_body_m_s, airframe.air_density_kg_m3)
+            })
+            .collect();
+        self.still_air = Some((
+            airframe.aerodynamics.clone(),
+            airframe.air_density_kg_m3,
+            forces,
+        ));
     }
 
     pub fn len(&self) -> usize {
@@ -348,25 +421,40 @@ impl Segment {
 
     /// Rotor speeds the corrected model sees: battery-sag scaling, then the first-order lag.
     pub fn effective_speeds(&self, model: &CorrectedModel) -> Vec<Vec<f64>> {
-        let mut speeds = self.speeds.clone();
-        if model.battery_sag != 0.0 {
-            if let Some(vbat) = &self.vbat_v {
-                let reference = self.vbat_reference_v.max(1e-6);
-                for (w, v) in speeds.iter_mut().zip(vbat) {
-                    let scale = 1.0 + model.battery_sag * (v - reference) / reference;
-                    w.iter_mut().for_each(|x| *x *= scale);
-                }
+        let m = self.rotors.max(1);
+        self.effective_speeds_flat(model)
+            .chunks(m)
+            .map(|w| w.to_vec())
+            .collect()
+    }
+
+    /// [`Segment::effective_speeds`], sample-major in one buffer (borrowed when the model
+    /// changes nothing).
+    pub fn effective_speeds_flat(&self, model: &CorrectedModel) -> Cow<'_, [f64]> {
+        let sag = model.battery_sag != 0.0 && self.vbat_v.is_some();
+        let tau = model.motor_lag_s;
+        let lag = tau > 0.0 && !self.speeds_flat.is_empty();
+        if !sag && !lag {
+            return Cow::Borrowed(&self.speeds_flat);
+        }
+        let m = self.rotors;
+        let mut speeds = self.speeds_flat.clone();
+        if sag {
+            let vbat = self.vbat_v.as_ref().unwrap();
+            let reference = self.vbat_reference_v.max(1e-6);
+            for (w, v) in speeds.chunks_mut(m).zip(vbat) {
+                let scale = 1.0 + model.battery_sag * (v - reference) / reference;
+                w.iter_mut().for_each(|x| *x *= scale);
             }
         }
-        let tau = model.motor_lag_s;
-        if tau > 0.0 && !speeds.is_empty() {
+        if lag {
             // Exact discretisation of tau y' = u - y for an input linear between samples
             // (the logged speeds are instantaneous values, not held ones).
             let a = (-self.dt_s / tau).exp();
             let ramp = 1.0 - tau / self.dt_s * (1.0 - a);
-            let mut state = speeds[0].clone();
-            let mut previous = speeds[0].clone();
-            for w in speeds.iter_mut() {
+            let mut state = speeds[..m].to_vec();
+            let mut previous = speeds[..m].to_vec();
+            for w in speeds.chunks_mut(m) {
                 for ((s, x), u0) in state.iter_mut().zip(w.iter_mut()).zip(previous.iter_mut()) {
                     let u1 = *x;
                     *s = a * *s + (1.0 - a) * *u0 + ramp * (u1 - *u0);
@@ -375,28 +463,140 @@ impl Segment {
                 }
             }
         }
-        speeds
+        Cow::Owned(speeds)
     }
 
     /// Unfiltered predictions of the six channels at every sample.
     pub fn predict_raw(&self, model: &CorrectedModel) -> [Vec<f64>; 6] {
-        let speeds = self.effective_speeds(model);
         let n = self.len();
-        let mut out: [Vec<f64>; 6] = std::array::from_fn(|_| Vec::with_capacity(n));
-        let mut inputs = PlantInputs {
-            rotor_speeds_rad_s: Vec::new(),
-            wind_world_m_s: model.wind_world_m_s,
+        let mut out: [Vec<f64>; 6] = std::array::from_fn(|_| vec![0.0; n]);
+        self.predict_into(model, &mut out);
+        out
+    }
+
+    /// [`Segment::predict_raw`] into buffers of the segment's length. The same arithmetic as
+    /// `Multirotor::evaluate` (the test `fast_prediction_equals_evaluate` holds them equal),
+    /// without the per-sample allocations and with the still-air body aerodynamics and the
+    /// world up axis computed once per segment.
+    pub fn predict_into(&self, model: &CorrectedModel, out: &mut [Vec<f64>; 6]) {
+        let speeds = self.effective_speeds_flat(model);
+        let airframe = &model.vehicle.airframe;
+        let wind = model.wind_world_m_s;
+        let still_air = match &self.still_air {
+            Some((aerodynamics, density, forces))
+                if wind == Vector3::zeros()
+                    && *density == airframe.air_density_kg_m3
+                    && *aerodynamics == airframe.aerodynamics =>
+            {
+                Some(forces)
+            }
+            _ => None,
         };
-        for k in 0..n {
-            inputs.rotor_speeds_rad_s.clone_from(&speeds[k]);
-            let evaluation = model.vehicle.evaluate(&self.states[k], &inputs);
-            let f = evaluation.specific_force_body_m_s2 + model.accel_bias_m_s2;
-            let a = evaluation.angular_acceleration_rad_s2;
+        let m = self.rotors;
+        let inertia = &airframe.inertia_kg_m2;
+        let parasitic = &airframe.effects.parasitic_drag;
+        for k in 0..self.len() {
+            let state = &self.states[k];
+            let omega = state.angular_velocity_body_rad_s;
+            let (airspeed_body, mut body_force) = match still_air {
+                Some(forces) => (state.velocity_body_m_s, forces[k]),
+                None => {
+                    let airspeed = state.velocity_body_m_s - state.attitude.inverse() * wind;
+                    (
+                        airspeed,
+                        airframe
+                            .aerodynamics
+                            .force(&airspeed, airframe.air_density_kg_m3),
+                    )
+                }
+            };
+            if parasitic.enabled {
+                let speed = airspeed_body.norm();
+                for a in 0..3 {
+                    body_force[a] -= 0.5
+                        * airframe.air_density_kg_m3
+                        * parasitic.area_m2[a]
+                        * speed
+                        * airspeed_body[a];
+                }
+            }
+            let environment = RotorEnvironment {
+                airspeed_body_m_s: airspeed_body,
+                angular_velocity_body_rad_s: omega,
+                height_m: state.position_m.z,
+                world_up_in_body: self.world_up_in_body[k],
+            };
+            let wrench = airframe.rotor_wrench(&speeds[k * m..(k + 1) * m], &environment);
+            let force = wrench.force_n + body_force;
+            let f = force / airframe.mass_kg + model.accel_bias_m_s2;
+            let a =
+                airframe.inertia_inverse * (wrench.torque_n_m - omega.cross(&(inertia * omega)));
             for c in 0..3 {
-                out[c].push(f[c]);
-                out[c + 3].push(a[c]);
+                out[c][k] = f[c];
+                out[c + 3][k] = a[c];
             }
         }
-        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::PlantInputs;
+
+    /// The analysis's own prediction loop is `Multirotor::evaluate`, sample by sample, with
+    /// and without wind, parasitic drag, lag and battery sag.
+    #[test]
+    fn fast_prediction_equals_evaluate() {
+        let preset = crate::Preset::shipped("crazyflie21-brushed").unwrap();
+        let mut scenario = super::super::synthetic::Scenario::new(
+            preset.clone(),
+            super::super::synthetic::Trajectory::Excitation {
+                amplitude_m: 1.6,
+                height_m: 1.0,
+            },
+            3,
+        );
+        scenario.duration_s = 4.0;
+        let log = scenario.generate().unwrap();
+        let base = preset.build().unwrap().airframe;
+        let mut segment = Segment::from_log(&log, 0..log.len());
+        segment.cache_still_air(&base);
+        let mut thetas = vec![[0.0; PARAMETER_COUNT]];
+        let mut t = [0.0; PARAMETER_COUNT];
+        for (i, v) in [
+            (0, 1e-6),
+            (1, 1e-6),
+            (2, -0.1),
+            (4, 1e-3),
+            (8, 0.05),
+            (9, 0.02),
+        ] {
+            t[i] = v;
+        }
+        t[13] = 0.002;
+        thetas.push(t);
+        t[16] = 1.0;
+        t[22] = 0.03;
+        t[23] = 0.5;
+        thetas.push(t);
+        for theta in &thetas {
+            let model = corrected_model(&base, theta);
+            let fast = segment.predict_raw(&model);
+            let speeds = segment.effective_speeds(&model);
+            for k in (0..segment.len()).step_by(7) {
+                let inputs = PlantInputs {
+                    rotor_speeds_rad_s: speeds[k].clone(),
+                    wind_world_m_s: model.wind_world_m_s,
+                };
+                let e = model.vehicle.evaluate(&segment.states[k], &inputs);
+                let f = e.specific_force_body_m_s2 + model.accel_bias_m_s2;
+                for c in 0..3 {
+                    assert!((fast[c][k] - f[c]).abs() <= 1e-12 * (1.0 + f[c].abs()));
+                    let a = e.angular_acceleration_rad_s2[c];
+                    assert!((fast[c + 3][k] - a).abs() <= 1e-12 * (1.0 + a.abs()));
+                }
+            }
+        }
     }
 }

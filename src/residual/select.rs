@@ -66,12 +66,23 @@ impl Design {
     }
 
     fn update_gram(&mut self) {
-        let mut xw = self.x.clone();
-        for (mut row_scaled, w) in xw.row_iter_mut().zip(self.weights.iter()) {
-            row_scaled *= *w;
+        // Column by column (the matrix is column-major), the upper triangle only.
+        let (n, p) = (self.x.nrows(), self.x.ncols());
+        let w = self.weights.as_slice();
+        let data = self.x.as_slice();
+        let column = |j: usize| &data[j * n..(j + 1) * n];
+        let mut weighted = vec![0.0; n];
+        for i in 0..p {
+            for ((o, x), w) in weighted.iter_mut().zip(column(i)).zip(w) {
+                *o = x * w;
+            }
+            for j in i..p {
+                let v: f64 = weighted.iter().zip(column(j)).map(|(a, b)| a * b).sum();
+                self.gram[(i, j)] = v;
+                self.gram[(j, i)] = v;
+            }
+            self.xty[i] = weighted.iter().zip(self.y.iter()).map(|(a, b)| a * b).sum();
         }
-        self.gram = self.x.tr_mul(&xw);
-        self.xty = xw.tr_mul(&self.y);
         self.yty = self
             .y
             .iter()

@@ -51,6 +51,39 @@ impl ZeroPhaseLowPass {
         x.reverse();
     }
 
+    /// [`ZeroPhaseLowPass::apply`] on several series of one length at once: the same
+    /// arithmetic per series (bit for bit), interleaved so that the recursions of the
+    /// channels overlap in the pipeline instead of waiting on one another, and without the
+    /// reversals.
+    pub fn apply_many<const K: usize>(&self, x: &mut [Vec<f64>; K]) {
+        let n = x[0].len();
+        if n == 0 || x.iter().any(|c| c.len() != n) {
+            x.iter_mut().for_each(|c| self.apply(c));
+            return;
+        }
+        fn run<const K: usize>(
+            b: [f64; 3],
+            a: [f64; 3],
+            x: &mut [Vec<f64>; K],
+            order: impl Iterator<Item = usize>,
+            first: usize,
+        ) {
+            let mut z1: [f64; K] = std::array::from_fn(|c| x[c][first] - b[0] * x[c][first]);
+            let mut z2: [f64; K] = std::array::from_fn(|c| b[2] * x[c][first] - a[2] * x[c][first]);
+            for k in order {
+                for c in 0..K {
+                    let input = x[c][k];
+                    let output = b[0] * input + z1[c];
+                    z1[c] = b[1] * input - a[1] * output + z2[c];
+                    z2[c] = b[2] * input - a[2] * output;
+                    x[c][k] = output;
+                }
+            }
+        }
+        run(self.b, self.a, x, 0..n, 0);
+        run(self.b, self.a, x, (0..n).rev(), n - 1);
+    }
+
     /// L2 norm of the filter's impulse response (noise gain for white noise).
     pub fn noise_gain(&self, with_derivative_dt: Option<f64>) -> f64 {
         let n = 2001;
@@ -151,6 +184,28 @@ pub fn correlation(a: &[f64], b: &[f64]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn apply_many_equals_apply() {
+        let filter = ZeroPhaseLowPass::new(20.0, 500.0);
+        let mut many: [Vec<f64>; 3] = std::array::from_fn(|c| {
+            (0..777)
+                .map(|k| ((k * (c + 3)) as f64 * 0.01).sin() + c as f64)
+                .collect()
+        });
+        let single: Vec<Vec<f64>> = many
+            .iter()
+            .map(|x| {
+                let mut x = x.clone();
+                filter.apply(&mut x);
+                x
+            })
+            .collect();
+        filter.apply_many(&mut many);
+        for c in 0..3 {
+            assert_eq!(many[c], single[c]);
+        }
+    }
 
     #[test]
     fn low_pass_keeps_dc_and_removes_high_frequency() {
