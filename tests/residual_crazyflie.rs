@@ -25,18 +25,62 @@ fn flights() -> Option<PathBuf> {
     None
 }
 
-#[test]
-fn brushed_flights_fit_on_one_report_on_another() {
-    let Some(dir) = flights() else { return };
-    let out = std::env::temp_dir().join(format!("residual_cf_{}", std::process::id()));
-    let args = ResidualArgs {
-        logs: vec![dir.join("brushed_jana20_fixedFrequency.csv")],
-        heldout_logs: vec![dir.join("brushed_jana24_fixedFrequency.csv")],
+fn args(
+    dir: &std::path::Path,
+    fit: &[&str],
+    heldout: &[&str],
+    out: &std::path::Path,
+) -> ResidualArgs {
+    ResidualArgs {
+        logs: fit.iter().map(|f| dir.join(f)).collect(),
+        heldout_logs: heldout.iter().map(|f| dir.join(f)).collect(),
         mapping: Some(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("mappings/crazyflie.toml")),
         airframe: "crazyflie21-brushed".into(),
-        out: out.clone(),
+        out: out.to_path_buf(),
         options: Options::default(),
-    };
+    }
+}
+
+/// The random flights jana20/23/24 have a failed M1 channel on the RPM deck (it reads 0 or
+/// half the others' speed for most of the flight): the analysis must refuse them, naming
+/// the column, and write nothing.
+#[test]
+fn brushed_flight_with_a_dead_rpm_channel_is_refused() {
+    let Some(dir) = flights() else { return };
+    let out = std::env::temp_dir().join(format!("residual_cf_dead_{}", std::process::id()));
+    let error = run(&args(
+        &dir,
+        &["brushed_jana20_fixedFrequency.csv"],
+        &["brushed_jana24_fixedFrequency.csv"],
+        &out,
+    ))
+    .unwrap_err()
+    .to_string();
+    assert!(
+        error.contains("brushed_jana20") && error.contains("omega_1"),
+        "{error}"
+    );
+    assert!(!out.exists(), "nothing may be written on failure");
+}
+
+/// Fit on the figure-8 at 0.7 m and a circle flight, report on the low figure-8 and the
+/// other circle flight (the flights whose four RPM channels are valid).
+#[test]
+fn brushed_flights_fit_on_some_report_on_others() {
+    let Some(dir) = flights() else { return };
+    let out = std::env::temp_dir().join(format!("residual_cf_{}", std::process::id()));
+    let args = args(
+        &dir,
+        &[
+            "brushed_jana00_fixedFrequency.csv",
+            "brushed_jana10_fixedFrequency.csv",
+        ],
+        &[
+            "brushed_jana02_fixedFrequency.csv",
+            "brushed_jana11_fixedFrequency.csv",
+        ],
+        &out,
+    );
     let a = run(&args).unwrap();
     for s in &a.selected {
         println!(
@@ -57,6 +101,24 @@ fn brushed_flights_fit_on_one_report_on_another() {
             a.after.fit_percent[c]
         );
     }
+    // Layout check: the documented rotor positions move roll and pitch the way the data does;
+    // the yaw reaction torques of the documented spins (M1, M3 clockwise) have the opposite
+    // sign to the measured yaw acceleration in every flight (the firmware's mixer agrees
+    // with the data), so the analysis reverses them and the corrected preset carries that.
+    println!(
+        "layout declared {:?} used {:?}",
+        a.layout_declared, a.layout_used
+    );
+    for axis in 0..2 {
+        let (gain, half) = a.layout_declared[axis];
+        assert!(gain - half > 0.2, "axis {axis}: {gain} +- {half}");
+    }
+    let (gain, half) = a.layout_declared[2];
+    assert!(
+        gain + half < 0.0 && a.spins_reversed,
+        "yaw: {gain} +- {half}"
+    );
+    assert!(a.layout_used[2].0 - a.layout_used[2].1 > 0.0);
     // The mapping's signs and units: hovering flight reads about +1 g on z.
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
@@ -72,6 +134,15 @@ fn brushed_flights_fit_on_one_report_on_another() {
     assert!(out.join("report.md").exists() && out.join("corrected_preset.toml").exists());
     let corrected = multirotor::Preset::from_file(&out.join("corrected_preset.toml")).unwrap();
     corrected.build().unwrap();
+    let declared = multirotor::Preset::shipped("crazyflie21-brushed").unwrap();
+    for (c, d) in corrected.rotors.iter().zip(&declared.rotors) {
+        assert_ne!(
+            c.spin, d.spin,
+            "the corrected preset carries the reversed spins"
+        );
+    }
+    // The spin correction alone lowers the held-out yaw error.
+    assert!(a.after.rmse[5] < 0.95 * a.before.rmse[5]);
     // The model misses something on real data; whatever is accepted must lower the held-out
     // error summed over the channels (each divided by its noise floor).
     assert!(

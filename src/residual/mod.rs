@@ -173,6 +173,12 @@ pub struct Analysis {
     pub refusal_reason: Option<String>,
     /// Remarks of the selection (nested candidates resolved by parsimony).
     pub notes: Vec<String>,
+    /// Layout check (roll, pitch, yaw): gain of the measured on the predicted angular
+    /// acceleration and its 95 % half-width, for the declared layout and the one used.
+    pub layout_declared: [(f64, f64); 3],
+    pub layout_used: [(f64, f64); 3],
+    /// The data showed the declared spin directions reversed; the analysis flipped them.
+    pub spins_reversed: bool,
     pub cross_correlations: Vec<(String, String, f64)>,
     pub before: Metrics,
     pub after: Metrics,
@@ -215,6 +221,7 @@ impl Prepared {
         let filter = ZeroPhaseLowPass::new(options.cutoff_hz, rate);
         let edge = signal::edge_samples(options.cutoff_hz, rate);
         for segment in &mut segments {
+            segment.cache_still_air(&declared.vehicle.airframe);
             outliers += reject_measurement_outliers(segment, declared);
             let filtered = std::array::from_fn(|c| {
                 let mut x = segment.measured_raw[c].clone();
@@ -257,9 +264,7 @@ impl Prepared {
             .iter()
             .map(|s| {
                 let mut p = s.predict_raw(model);
-                for c in p.iter_mut() {
-                    self.filter.apply(c);
-                }
+                self.filter.apply_many(&mut p);
                 p
             })
             .collect()
@@ -392,6 +397,363 @@ fn parallel_map<T: Sync, R: Send>(
     })
 }
 
+/// Refuses a segment in which a rotor's speed reads below half of the median of the lift
+/// rotors with the same axis in more than 10 % of the airborne samples: a multirotor does not fly
+/// for long with one lift rotor at half the others' speed, so that is a failed speed sensor
+/// (e.g. a dropped RPM-deck channel reading 0 or half the pulses), and the equation error
+/// would blame the model for it. (Brief excursions in aggressive manoeuvres stay far below
+/// 10 %; the failed channel of the Crazyflie random flights reads low 80-99 % of the time.)
+fn check_rotor_speed_dropouts(
+    segment: &Segment,
+    airframe: &crate::airframe::Airframe,
+) -> Result<(), AnalysisError> {
+    let m = segment.speeds.first().map_or(0, |w| w.len());
+    if m < 2 || airframe.rotors.len() != m {
+        return Ok(());
+    }
+    let peers: Vec<Vec<usize>> = (0..m)
+        .map(|r| {
+            (0..m)
+                .filter(|&o| {
+                    // Lift rotors only: pushers and tilted rotors run at their own speeds.
+                    o != r
+                        && airframe.rotors[r].axis.z > 0.9
+                        && (airframe.rotors[o].axis - airframe.rotors[r].axis).norm() < 1e-6
+                })
+                .collect()
+        })
+        .collect();
+    let mut airborne = 0usize;
+    let mut low = vec![0usize; m];
+    let mut first = vec![None; m];
+    let mut others = Vec::with_capacity(m);
+    for (k, w) in segment.speeds.iter().enumerate() {
+        if !segment.in_flight[k] {
+            continue;
+        }
+        airborne += 1;
+        for r in 0..m {
+            if peers[r].is_empty() {
+                continue;
+            }
+            others.clear();
+            others.extend(peers[r].iter().map(|&o| w[o]));
+            let reference = crate::flight_log::median(&mut others);
+            if reference > 0.0 && w[r] < 0.5 * reference {
+                low[r] += 1;
+                first[r].get_or_insert(k);
+            }
+        }
+    }
+    for r in 0..m {
+        if airborne > 0 && low[r] as f64 > 0.1 * airborne as f64 {
+            let k = first[r].unwrap();
+            return Err(AnalysisError::Input(format!(
+                "{}: column omega_{} (rotor {}) reads below half of the median speed of the rotors with its axis in {:.1} % of the airborne samples (first at sample {}, t = {:.3} s): a rotor-speed sensor dropout, not a model error; use a log whose rotor speeds are all valid",
+                segment.source,
+                r + 1,
+                r + 1,
+                100.0 * low[r] as f64 / airborne as f64,
+                segment.first_sample + k,
+                segment.time_s[k]
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Per axis (roll, pitch, yaw): the gain of the measured angular acceleration on the model's
+/// predicted one and its 95 % half-width, both high-passed (a centred 1 s running mean
+/// removed, so that constant offsets such as a thrust imbalance do not count) at the kept
+/// rows. A layout that agrees with the data gives a positive gain (below 1 where speed noise
+/// attenuates it); a wrong rotor order or spin direction a negative one.
+fn layout_gains(prepared: &Prepared, model: &CorrectedModel) -> [(f64, f64); 3] {
+    let predicted = prepared.predictions(model);
+    let high_pass = |x: &[f64], half: usize| -> Vec<f64> {
+        let mut prefix = vec![0.0; x.len() + 1];
+        for (k, v) in x.iter().enumerate() {
+            prefix[k + 1] = prefix[k] + v;
+        }
+        (0..x.len())
+            .map(|k| {
+                let (lo, hi) = (k.saturating_sub(half), (k + half + 1).min(x.len()));
+                x[k] - (prefix[hi] - prefix[lo]) / (hi - lo) as f64
+            })
+            .collect()
+    };
+    std::array::from_fn(|axis| {
+        let c = axis + 3;
+        let (mut sxx, mut sxy, mut syy, mut n) = (0.0, 0.0, 0.0, 0.0);
+        for (s, segment) in prepared.segments.iter().enumerate() {
+            let half = ((0.5 / segment.dt_s).round() as usize).max(1);
+            let x = high_pass(&predicted[s][c], half);
+            let y = high_pass(&prepared.measured[s][c], half);
+            for &k in &prepared.rows[s] {
+                sxx += x[k] * x[k];
+                sxy += x[k] * y[k];
+                syy += y[k] * y[k];
+                n += 1.0;
+            }
+        }
+        if sxx <= 0.0 || n < 3.0 {
+            return (f64::NAN, f64::NAN);
+        }
+        let gain = sxy / sxx;
+        let variance = ((syy - gain * sxy) / (n - 1.0)).max(0.0);
+        // 1.96 standard errors, doubled for the residual's remaining correlation.
+        (gain, 2.0 * 1.96 * (variance / sxx).sqrt())
+    })
+}
+
+/// A lag search: the point, the best time constant, its fitting and held-out columns.
+type LagSearch = (
+    [f64; model::PARAMETER_COUNT],
+    f64,
+    Vec<f64>,
+    Option<Vec<f64>>,
+);
+
+/// A column of the design and the parameter vector it was computed at.
+type CachedColumn = ([f64; model::PARAMETER_COUNT], Vec<f64>);
+
+/// Residuals and regressor columns of the fitting and held-out segments at a parameter
+/// vector, with what does not change between linearisation points kept:
+/// - the reference predictions at a point serve both the residual and the columns;
+/// - a column is re-computed only when a coefficient of an effect it depends on has moved
+///   ([`Effect::column_depends_on`]): the columns of effects linear in their coefficients
+///   and decoupled from the accepted ones are exact at any point;
+/// - motor lag, while not selected, is screened by a 1-D search of its time constant
+///   (column: the change of the predictions from the present lag to the searched one, per
+///   second) on the fitting rows; the search's best column is kept, and the held-out one is
+///   computed only when asked. Once selected its column is the derivative at the fitted
+///   value, like every other.
+struct Linearisation<'a> {
+    fit: &'a Prepared,
+    heldout: &'a Prepared,
+    base: &'a crate::airframe::Airframe,
+    floor: [f64; 6],
+    options: &'a Options,
+    measured_fit: Vec<f64>,
+    measured_heldout: Vec<f64>,
+    /// Stacked predictions at the last point, per side.
+    reference: [Option<CachedColumn>; 2],
+    columns: [std::collections::HashMap<(Effect, usize), CachedColumn>; 2],
+    /// Last lag search: point, best time constant, fitting and held-out columns.
+    lag: Option<LagSearch>,
+}
+
+impl<'a> Linearisation<'a> {
+    fn new(
+        fit: &'a Prepared,
+        heldout: &'a Prepared,
+        base: &'a crate::airframe::Airframe,
+        floor: [f64; 6],
+        options: &'a Options,
+    ) -> Self {
+        Linearisation {
+            measured_fit: fit.stack(&fit.measured, &floor),
+            measured_heldout: heldout.stack(&heldout.measured, &floor),
+            fit,
+            heldout,
+            base,
+            floor,
+            options,
+            reference: [None, None],
+            columns: Default::default(),
+            lag: None,
+        }
+    }
+
+    fn side(&self, side: usize) -> &'a Prepared {
+        if side == 0 {
+            self.fit
+        } else {
+            self.heldout
+        }
+    }
+
+    fn reference(&mut self, side: usize, theta: &[f64; model::PARAMETER_COUNT]) -> Vec<f64> {
+        if let Some((at, r)) = &self.reference[side] {
+            if at == theta {
+                return r.clone();
+            }
+        }
+        let prepared = self.side(side);
+        let r = prepared.stack(
+            &prepared.predictions(&corrected_model(self.base, theta)),
+            &self.floor,
+        );
+        self.reference[side] = Some((*theta, r.clone()));
+        r
+    }
+
+    /// Columns of `coefficients` at `theta` on one side, from the cache where still exact.
+    fn columns(
+        &mut self,
+        side: usize,
+        theta: &[f64; model::PARAMETER_COUNT],
+        coefficients: &[(Effect, usize)],
+        reference: &[f64],
+    ) -> Vec<Vec<f64>> {
+        let valid = |effect: Effect, at: &[f64; model::PARAMETER_COUNT]| {
+            (0..model::PARAMETER_COUNT).all(|j| {
+                at[j] == theta[j]
+                    || !Effect::of_index(j).is_some_and(|other| effect.column_depends_on(other))
+            })
+        };
+        let todo: Vec<(Effect, usize)> = coefficients
+            .iter()
+            .copied()
+            .filter(|key| {
+                self.columns[side]
+                    .get(key)
+                    .is_none_or(|(at, _)| !valid(key.0, at))
+            })
+            .collect();
+        let prepared = self.side(side);
+        let (base, floor) = (self.base, self.floor);
+        let rows = prepared.row_count();
+        let work = |&(effect, index): &(Effect, usize)| -> Vec<f64> {
+            if effect == Effect::ImuBias {
+                // An offset added to the specific force: the column is 1 (divided by the
+                // floor) on its channel; no pass through the model needed.
+                let c = index - effect.range().start;
+                let mut column = vec![0.0; 6 * rows];
+                column[c * rows..(c + 1) * rows].fill(1.0 / floor[c]);
+                return column;
+            }
+            let step = effect.step();
+            let mut moved = *theta;
+            moved[index] += step;
+            let shifted = prepared.stack(
+                &prepared.predictions(&corrected_model(base, &moved)),
+                &floor,
+            );
+            shifted
+                .iter()
+                .zip(reference)
+                .map(|(a, b)| (a - b) / step)
+                .collect()
+        };
+        let computed = parallel_map(&todo, self.options.threads, work);
+        for (key, column) in todo.into_iter().zip(computed) {
+            self.columns[side].insert(key, (*theta, column));
+        }
+        coefficients
+            .iter()
+            .map(|key| self.columns[side][key].1.clone())
+            .collect()
+    }
+
+    /// The lag column of the time constant `tau` on one side: the change of the predictions
+    /// from `theta`'s lag to `tau`, per second.
+    fn lag_column(
+        &self,
+        side: usize,
+        theta: &[f64; model::PARAMETER_COUNT],
+        tau: f64,
+        reference: &[f64],
+    ) -> Vec<f64> {
+        let prepared = self.side(side);
+        let mut moved_theta = *theta;
+        moved_theta[Effect::MotorLag.range().start] = tau;
+        let moved = prepared.stack(
+            &prepared.predictions(&corrected_model(self.base, &moved_theta)),
+            &self.floor,
+        );
+        moved
+            .iter()
+            .zip(reference)
+            .map(|(a, b)| (a - b) / tau)
+            .collect()
+    }
+
+    /// Fitting residual, held-out residual (empty unless `with_heldout`), fitting and
+    /// held-out columns (in the order of `coefficients`), and the lag search's time constant.
+    #[allow(clippy::type_complexity)]
+    fn build(
+        &mut self,
+        theta: &[f64; model::PARAMETER_COUNT],
+        coefficients: &[(Effect, usize)],
+        lag_selected: bool,
+        with_heldout: bool,
+    ) -> (Vec<f64>, Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>, f64) {
+        let lag_index = Effect::MotorLag.range().start;
+        let statics: Vec<(Effect, usize)> = coefficients
+            .iter()
+            .copied()
+            .filter(|(e, _)| *e != Effect::MotorLag || lag_selected)
+            .collect();
+        let reference_f = self.reference(0, theta);
+        let y_f: Vec<f64> = self
+            .measured_fit
+            .iter()
+            .zip(&reference_f)
+            .map(|(m, p)| m - p)
+            .collect();
+        let mut cf = self.columns(0, theta, &statics, &reference_f);
+        let (mut y_h, mut ch, mut reference_h) = (Vec::new(), Vec::new(), Vec::new());
+        if with_heldout {
+            reference_h = self.reference(1, theta);
+            y_h = self
+                .measured_heldout
+                .iter()
+                .zip(&reference_h)
+                .map(|(m, p)| m - p)
+                .collect();
+            ch = self.columns(1, theta, &statics, &reference_h);
+        }
+        let mut tau_best = theta[lag_index];
+        if !lag_selected && coefficients.iter().any(|(e, _)| *e == Effect::MotorLag) {
+            if self.lag.as_ref().is_none_or(|(at, ..)| at != theta) {
+                // Coarse to fine: every other grid point, then the neighbours of the best
+                // (the same choice as the whole grid when the gain is unimodal along it).
+                let grid = &self.options.motor_lag_grid_s;
+                let gain = |&i: &usize| {
+                    let column = self.lag_column(0, theta, grid[i], &reference_f);
+                    let xx: f64 = column.iter().map(|v| v * v).sum();
+                    let xy: f64 = column.iter().zip(&y_f).map(|(a, b)| a * b).sum();
+                    (i, if xx > 0.0 { xy * xy / xx } else { 0.0 }, column)
+                };
+                let coarse: Vec<usize> = (0..grid.len()).step_by(2).collect();
+                let mut tried = parallel_map(&coarse, self.options.threads, gain);
+                let best_coarse = tried
+                    .iter()
+                    .max_by(|a, b| a.1.total_cmp(&b.1))
+                    .map_or(0, |t| t.0);
+                let fine: Vec<usize> = [best_coarse.wrapping_sub(1), best_coarse + 1]
+                    .into_iter()
+                    .filter(|i| *i < grid.len())
+                    .collect();
+                tried.extend(parallel_map(&fine, self.options.threads, gain));
+                let (best, column) = tried
+                    .into_iter()
+                    .max_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
+                    .map(|(i, _, column)| (grid[i], column))
+                    .expect("a motor-lag grid");
+                self.lag = Some((*theta, best, column, None));
+            }
+            let (_, best, _, held) = self.lag.as_ref().unwrap();
+            let best = *best;
+            if with_heldout && held.is_none() {
+                let column = self.lag_column(1, theta, best, &reference_h);
+                self.lag.as_mut().unwrap().3 = Some(column);
+            }
+            let (_, _, column_f, column_h) = self.lag.as_ref().unwrap();
+            tau_best = best;
+            let position = coefficients
+                .iter()
+                .position(|(e, _)| *e == Effect::MotorLag)
+                .unwrap();
+            cf.insert(position, column_f.clone());
+            if with_heldout {
+                ch.insert(position, column_h.clone().unwrap());
+            }
+        }
+        (y_f, y_h, cf, ch, tau_best)
+    }
+}
+
 /// Splits logs into fitting and held-out segments.
 fn split_segments(
     fit_logs: &[FlightLog],
@@ -430,6 +792,19 @@ pub fn analyse(
     options: &Options,
 ) -> Result<Analysis, AnalysisError> {
     let started = std::time::Instant::now();
+    // `MULTIROTOR_RESIDUAL_TIMING=1`: the time of each phase on stderr (for profiling).
+    let timing = std::env::var_os("MULTIROTOR_RESIDUAL_TIMING").is_some();
+    let last = std::cell::Cell::new(started);
+    let phase = |name: &str| {
+        if timing {
+            let now = std::time::Instant::now();
+            eprintln!(
+                "residual phase {name}: {:.3} s",
+                (now - last.get()).as_secs_f64()
+            );
+            last.set(now);
+        }
+    };
     let vehicle = preset.build()?;
     let base = vehicle.airframe.clone();
     for log in fit_logs.iter().chain(heldout_logs) {
@@ -452,6 +827,9 @@ pub fn analyse(
     let declared = corrected_model(&base, &zero);
     let rate = 1.0 / fit_segments[0].dt_s;
     let decimation = ((rate / (2.0 * options.cutoff_hz)).floor() as usize).max(1);
+    for segment in fit_segments.iter().chain(&heldout_segments) {
+        check_rotor_speed_dropouts(segment, &base)?;
+    }
     let (fit, fit_outliers) = Prepared::new(fit_segments, options, decimation, &declared);
     let (heldout, heldout_outliers) =
         Prepared::new(heldout_segments, options, decimation, &declared);
@@ -464,6 +842,45 @@ pub fn analyse(
         )));
     }
     let floor = noise_floor(&fit, &declared);
+
+    // The declared rotor layout against the data (see `layout_gains`): roll and pitch
+    // torques of the rotor-speed differences must move the measured rates the way the
+    // declared positions say; the yaw reaction torques the way the declared spins say. A
+    // reversed roll or pitch is a rotor-order or position error the analysis cannot repair
+    // (refused); reversed spins are corrected (every spin flipped) before the candidates are
+    // tried, reported, and written into the corrected preset.
+    let layout_declared = layout_gains(&fit, &declared);
+    for (axis, (gain, half)) in ["roll", "pitch"].iter().zip(&layout_declared[..2]) {
+        if gain + half < 0.0 {
+            return Err(AnalysisError::Input(format!(
+                "the declared rotor layout contradicts the data: the measured {axis} acceleration moves against the {axis} torque of the rotor-speed differences (gain {gain:.3} +- {half:.3}); check the rotor order (omega_1..omega_N = the preset's [[rotor]] order) and positions"
+            )));
+        }
+    }
+    let spins_reversed = layout_declared[2].0 + layout_declared[2].1 < 0.0;
+    let mut base = base;
+    let mut layout_notes = Vec::new();
+    if spins_reversed {
+        for rotor in &mut base.rotors {
+            rotor.spin = match rotor.spin {
+                crate::airframe::Spin::Cw => crate::airframe::Spin::Ccw,
+                crate::airframe::Spin::Ccw => crate::airframe::Spin::Cw,
+            };
+        }
+    }
+    let layout_after = if spins_reversed {
+        layout_gains(&fit, &corrected_model(&base, &zero))
+    } else {
+        layout_declared
+    };
+    if spins_reversed {
+        layout_notes.push(format!(
+            "the declared spin directions contradict the data: the measured yaw acceleration moves against the rotors' reaction torque (gain {:.3} +- {:.3}); with every spin reversed it is {:.3} +- {:.3}. The analysis uses the reversed spins, and the corrected preset carries them",
+            layout_declared[2].0, layout_declared[2].1, layout_after[2].0, layout_after[2].1
+        ));
+    }
+    let base = base;
+    phase("prepare");
 
     // Candidate coefficients and their applicability.
     let mut not_applicable = Vec::new();
@@ -491,79 +908,13 @@ pub fn analyse(
     if try_lag {
         candidate_coefficients.push((Effect::MotorLag, lag_index));
     }
-    // Residual and regressor columns at a parameter vector. Motor lag, while not selected, is
-    // screened with a 1-D search of its time constant (column: the change of the predictions
-    // from the present lag to the searched one, per second); once selected its column is the
-    // derivative at the fitted value.
-    let build = |theta: &[f64; model::PARAMETER_COUNT],
-                 coefficients: &[(Effect, usize)],
-                 lag_selected: bool|
-     -> (Vec<f64>, Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>, f64) {
-        let model_now = corrected_model(&base, theta);
-        let y_f = fit.residual(&model_now, &floor);
-        let y_h = heldout.residual(&model_now, &floor);
-        let statics: Vec<(Effect, usize)> = coefficients
-            .iter()
-            .copied()
-            .filter(|(e, _)| *e != Effect::MotorLag || lag_selected)
-            .collect();
-        let mut cf = columns(&fit, &base, theta, &statics, &floor, options.threads);
-        let mut ch = columns(&heldout, &base, theta, &statics, &floor, options.threads);
-        let mut tau_best = theta[lag_index];
-        if !lag_selected && coefficients.iter().any(|(e, _)| *e == Effect::MotorLag) {
-            let reference_f = fit.stack(&fit.predictions(&model_now), &floor);
-            let trial = |tau: f64| -> (f64, Vec<f64>) {
-                let mut moved_theta = *theta;
-                moved_theta[lag_index] = tau;
-                let moved = fit.stack(
-                    &fit.predictions(&corrected_model(&base, &moved_theta)),
-                    &floor,
-                );
-                let column: Vec<f64> = moved
-                    .iter()
-                    .zip(&reference_f)
-                    .map(|(a, b)| (a - b) / tau)
-                    .collect();
-                let xx: f64 = column.iter().map(|v| v * v).sum();
-                let xy: f64 = column.iter().zip(&y_f).map(|(a, b)| a * b).sum();
-                (if xx > 0.0 { xy * xy / xx } else { 0.0 }, column)
-            };
-            let gains = parallel_map(&options.motor_lag_grid_s, options.threads, |&tau| {
-                trial(tau).0
-            });
-            let best = gains
-                .iter()
-                .enumerate()
-                .max_by(|a, b| a.1.total_cmp(b.1))
-                .map_or(options.motor_lag_grid_s[0], |(i, _)| {
-                    options.motor_lag_grid_s[i]
-                });
-            tau_best = best;
-            let (_, column_f) = trial(best);
-            let mut moved_theta = *theta;
-            moved_theta[lag_index] = best;
-            let reference_h = heldout.stack(&heldout.predictions(&model_now), &floor);
-            let moved_h = heldout.stack(
-                &heldout.predictions(&corrected_model(&base, &moved_theta)),
-                &floor,
-            );
-            let column_h: Vec<f64> = moved_h
-                .iter()
-                .zip(&reference_h)
-                .map(|(a, b)| (a - b) / best)
-                .collect();
-            let position = coefficients
-                .iter()
-                .position(|(e, _)| *e == Effect::MotorLag)
-                .unwrap();
-            cf.insert(position, column_f);
-            ch.insert(position, column_h);
-        }
-        (y_f, y_h, cf, ch, tau_best)
-    };
+    // Residual and regressor columns at a parameter vector (see [`Linearisation`]).
+    let mut lin = Linearisation::new(&fit, &heldout, &base, floor, options);
     let to_matrix =
         |cols: &[Vec<f64>], rows: usize| DMatrix::from_fn(rows, cols.len(), |i, j| cols[j][i]);
-    let (y_fit, y_heldout, fit_columns, _, _) = build(&zero, &candidate_coefficients, false);
+    let (y_fit, y_heldout, fit_columns, _, _) =
+        lin.build(&zero, &candidate_coefficients, false, true);
+    phase("first linearisation");
     // Drop coefficients the flight does not excite (regressor far below the noise).
     let rows_fit = y_fit.len() as f64;
     let mut kept_coefficients = Vec::new();
@@ -621,14 +972,15 @@ pub fn analyse(
             .map(|(j, _)| j)
             .collect()
     };
-    let designs = |theta: &[f64; model::PARAMETER_COUNT], lag_selected: bool| {
-        let (y_f, y_h, cf, ch, tau) = build(theta, &kept_coefficients, lag_selected);
-        let mut df = Design::new(to_matrix(&cf, y_f.len()), DVector::from_vec(y_f));
-        let mut dh = Design::new(to_matrix(&ch, y_h.len()), DVector::from_vec(y_h));
-        let down = df.reweight(&[], &DVector::zeros(0));
-        dh.reweight(&[], &DVector::zeros(0));
-        (df, dh, tau, down)
-    };
+    let designs =
+        |lin: &mut Linearisation, theta: &[f64; model::PARAMETER_COUNT], lag_selected: bool| {
+            let (y_f, y_h, cf, ch, tau) = lin.build(theta, &kept_coefficients, lag_selected, true);
+            let mut df = Design::new(to_matrix(&cf, y_f.len()), DVector::from_vec(y_f));
+            let mut dh = Design::new(to_matrix(&ch, y_h.len()), DVector::from_vec(y_h));
+            let down = df.reweight(&[], &DVector::zeros(0));
+            dh.reweight(&[], &DVector::zeros(0));
+            (df, dh, tau, down)
+        };
 
     // Forward stepwise selection, re-linearised at the fitted coefficients after every step.
     let mut theta = zero;
@@ -638,7 +990,7 @@ pub fn analyse(
     let mut nested_notes: Vec<String> = Vec::new();
     let mut step = 0;
     let (mut design_fit, mut design_heldout, mut lag_tau, mut robust_downweighted) =
-        designs(&theta, false);
+        designs(&mut lin, &theta, false);
     loop {
         step += 1;
         // Columns of ambiguous groups stay in as nuisance: what they explain is not given to
@@ -765,7 +1117,7 @@ pub fn analyse(
             theta[lag_index] = lag_tau;
         }
         for _ in 0..options.gauss_newton_iterations.max(1) {
-            let (y_f, _, cf, _, _) = build(&theta, &coefficients, lag_selected);
+            let (y_f, _, cf, _, _) = lin.build(&theta, &coefficients, lag_selected, false);
             let mut design = Design::new(to_matrix(&cf, y_f.len()), DVector::from_vec(y_f));
             design.reweight(&[], &DVector::zeros(0));
             let all: Vec<usize> = (0..cf.len()).collect();
@@ -777,10 +1129,12 @@ pub fn analyse(
             }
             theta[lag_index] = theta[lag_index].max(0.0);
         }
-        (design_fit, design_heldout, lag_tau, robust_downweighted) = designs(&theta, lag_selected);
+        (design_fit, design_heldout, lag_tau, robust_downweighted) =
+            designs(&mut lin, &theta, lag_selected);
         let _ = lag_tau;
     }
 
+    phase("stepwise");
     // Backward check: an effect taken early can become redundant once later ones are in
     // (e.g. a thrust-coefficient error standing in for a mass error until the mass error is
     // taken). Drop the weakest effect that no longer passes the partial F-test and BIC in the
@@ -850,7 +1204,7 @@ pub fn analyse(
         let lag_selected = selected_effects.contains(&Effect::MotorLag);
         if !coefficients.is_empty() {
             for _ in 0..options.gauss_newton_iterations.max(1) {
-                let (y_f, _, cf, _, _) = build(&theta, &coefficients, lag_selected);
+                let (y_f, _, cf, _, _) = lin.build(&theta, &coefficients, lag_selected, false);
                 let mut design = Design::new(to_matrix(&cf, y_f.len()), DVector::from_vec(y_f));
                 design.reweight(&[], &DVector::zeros(0));
                 let all: Vec<usize> = (0..cf.len()).collect();
@@ -863,10 +1217,12 @@ pub fn analyse(
                 theta[lag_index] = theta[lag_index].max(0.0);
             }
         }
-        (design_fit, design_heldout, _, robust_downweighted) = designs(&theta, lag_selected);
+        (design_fit, design_heldout, _, robust_downweighted) =
+            designs(&mut lin, &theta, lag_selected);
     }
     let _ = &design_heldout;
 
+    phase("backward");
     // Intervals from the final linearisation (all accepted effects together).
     let mut selected = Vec::new();
     if !selected_effects.is_empty() {
@@ -924,7 +1280,7 @@ pub fn analyse(
 
     // The corrected preset: written, read back, built and re-run.
     let (corrected_preset, corrected_notes) =
-        report::corrected_preset(preset, &theta, &selected_effects, &base)?;
+        report::corrected_preset(preset, &theta, &selected_effects, &base, spins_reversed)?;
     let reloaded = Preset::from_toml_str(&corrected_preset.to_toml_string(), "corrected preset")?;
     let rebuilt = reloaded.build()?;
     let mut inputs_only = zero;
@@ -943,6 +1299,7 @@ pub fn analyse(
                 - nalgebra::Vector3::from(preset.effects.imu_bias.accel_bias_m_s2)
                 + declared.accel_bias_m_s2;
     }
+    phase("intervals+preset");
     let before = metrics(&heldout, &declared, options);
     let after = metrics(&heldout, &after_model, options);
 
@@ -970,6 +1327,7 @@ pub fn analyse(
         )
     });
 
+    phase("metrics");
     // Plot series: the first held-out segment.
     let seg = &heldout.segments[0];
     let rows = &heldout.rows[0];
@@ -1004,6 +1362,7 @@ pub fn analyse(
             .map(|s| (s.source.clone(), s.time_s[0], *s.time_s.last().unwrap()))
             .collect::<Vec<_>>()
     };
+    phase("plots");
     let rotor_outliers = fit_logs
         .iter()
         .chain(heldout_logs)
@@ -1024,7 +1383,10 @@ pub fn analyse(
         not_applicable,
         refused,
         refusal_reason,
-        notes: nested_notes,
+        notes: layout_notes.into_iter().chain(nested_notes).collect(),
+        layout_declared,
+        layout_used: layout_after,
+        spins_reversed,
         cross_correlations: cross,
         before,
         after,

@@ -16,6 +16,7 @@ pub fn corrected_preset(
     theta: &[f64; PARAMETER_COUNT],
     selected: &[Effect],
     base: &Airframe,
+    spins_reversed: bool,
 ) -> Result<(Preset, Vec<String>), AnalysisError> {
     let mut out = preset.clone();
     let mut notes = Vec::new();
@@ -23,6 +24,19 @@ pub fn corrected_preset(
     let note_source = |out: &mut Preset, key: &str| {
         out.sources.insert(key.to_string(), source.to_string());
     };
+    if spins_reversed {
+        for rotor in &mut out.rotors {
+            rotor.spin = match rotor.spin {
+                crate::airframe::Spin::Cw => crate::airframe::Spin::Ccw,
+                crate::airframe::Spin::Ccw => crate::airframe::Spin::Cw,
+            };
+        }
+        out.sources.insert(
+            "rotor.spin".to_string(),
+            "derived: residual analysis layout check: the yaw reaction torques of the declared spins had the opposite sign to the measured yaw acceleration; every spin reversed".to_string(),
+        );
+        notes.push("every rotor's spin reversed (layout check)".to_string());
+    }
     for &effect in selected {
         let r = effect.range();
         let v = &theta[r.clone()];
@@ -226,6 +240,14 @@ pub fn to_json(a: &Analysis) -> Value {
         "refused": a.refused,
         "refusal_reason": a.refusal_reason,
         "notes": a.notes,
+        "layout_check": {
+            "axes": ["roll", "pitch", "yaw"],
+            "declared_gain": a.layout_declared.iter().map(|g| g.0).collect::<Vec<_>>(),
+            "declared_ci95_half": a.layout_declared.iter().map(|g| g.1).collect::<Vec<_>>(),
+            "used_gain": a.layout_used.iter().map(|g| g.0).collect::<Vec<_>>(),
+            "used_ci95_half": a.layout_used.iter().map(|g| g.1).collect::<Vec<_>>(),
+            "spins_reversed": a.spins_reversed,
+        },
         "ambiguous": a.ambiguous.iter().map(|g| g.iter().map(|e| e.name()).collect::<Vec<_>>()).collect::<Vec<_>>(),
         "candidates": a.verdicts.iter().map(|v| json!({
             "effect": v.effect.name(), "last_step": v.step, "passed": v.passed,
@@ -290,6 +312,27 @@ pub fn to_markdown(a: &Analysis, plots: &[(String, Result<(), String>)]) -> Stri
         md,
         "\n{} fitting and {} held-out rows per channel.\n",
         a.fit_rows, a.heldout_rows
+    );
+    let _ = writeln!(
+        md,
+        "## Layout check\n\nGain of the measured angular acceleration on the model's prediction (both high-passed: 1 s running mean removed); positive = the declared rotor positions (roll, pitch) and spins (yaw) move the vehicle the way the data does.\n\n| axis | declared layout | layout used |\n|---|---|---|"
+    );
+    for (k, axis) in ["roll", "pitch", "yaw"].iter().enumerate() {
+        let (d, u) = (a.layout_declared[k], a.layout_used[k]);
+        let _ = writeln!(
+            md,
+            "| {axis} | {:.3} +- {:.3} | {:.3} +- {:.3} |",
+            d.0, d.1, u.0, u.1
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\n{}\n",
+        if a.spins_reversed {
+            "The declared spin directions are reversed against the data: the analysis used (and the corrected preset carries) every spin reversed."
+        } else {
+            "The declared layout agrees with the data."
+        }
     );
     let _ = writeln!(md, "## Selected effects (95 % intervals)\n");
     if a.selected.is_empty() {
