@@ -11,6 +11,10 @@ writes into OUTDIR:
                     no dependencies attribute, which FMI 2.0 reads as "depends on all inputs").
   PDSampled.fmu     the same law, but u is computed in fmi2DoStep from the inputs set before
                     the step (a sampled controller: no feedthrough, dependencies="").
+  HoverPD.fmu       a third-party flight controller for our Quadrotor plant: altitude PD with
+                    the weight fed forward, the same speed on all four rotors (level hover
+                    needs no attitude loop), sampled in fmi2DoStep (no feedthrough); the
+                    altitude reference steps from z0 to z0 + dz at step_time.
   Faulty.fmu        y = t (and an Integer output `steps`) until `fail_time`, then per `mode`: 1 y = NaN, 2 fmi2DoStep
                     returns fmi2Error, 3 it returns fmi2Discard (raised as a pythonfmu error).
 The equations are written out so that the Rust tests can repeat them operation by operation.
@@ -171,8 +175,51 @@ class Faulty(Fmi2Slave):
         return True
 '''
 
+HOVER_PD = '''
+import math
+from pythonfmu import Fmi2Causality, Fmi2Variability, Fmi2Slave, Real
+
+
+class HoverPD(Fmi2Slave):
+    author = "cosim tests"
+    description = "altitude PD for a quadrotor: equal rotor speeds sqrt(m (g + kp e - kd vz) / (4 b))"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.mass = 0.098
+        self.b = 2.4e-7
+        self.g = 9.81
+        self.kp = 4.0
+        self.kd = 3.0
+        self.z0 = 1.0
+        self.dz = 1.0
+        self.step_time = 1.0
+        self.z = 0.0
+        self.vz = 0.0
+        self.w = 0.0
+        for name in ("mass", "b", "g", "kp", "kd", "z0", "dz", "step_time"):
+            self.register_variable(Real(name, causality=Fmi2Causality.parameter,
+                                        variability=Fmi2Variability.tunable))
+        self.register_variable(Real("z", causality=Fmi2Causality.input))
+        self.register_variable(Real("vz", causality=Fmi2Causality.input))
+        for i in range(1, 5):
+            self.register_variable(Real("rotor_speed_%d" % i, causality=Fmi2Causality.output,
+                                        getter=lambda: self.w))
+
+    def exit_initialization_mode(self):
+        self.w = math.sqrt(self.mass * self.g / (4.0 * self.b))
+
+    def do_step(self, current_time, step_size):
+        t = current_time + step_size
+        ref = self.z0 + (self.dz if t >= self.step_time - 1e-12 else 0.0)
+        thrust = self.mass * (self.g + self.kp * (ref - self.z) - self.kd * self.vz)
+        self.w = math.sqrt(max(thrust, 0.0) / (4.0 * self.b))
+        return True
+'''
+
 # Which outputs to declare free of direct feedthrough (dependencies="").
-NO_FEEDTHROUGH = {"Plant": {"x", "v"}, "PDSampled": {"u"}, "Faulty": {"y", "steps"}}
+NO_FEEDTHROUGH = {"Plant": {"x", "v"}, "PDSampled": {"u"}, "Faulty": {"y", "steps"},
+                  "HoverPD": {"rotor_speed_%d" % i for i in range(1, 5)}}
 
 
 def declare_dependencies(fmu_path, model):
@@ -201,7 +248,7 @@ def main():
     os.makedirs(out, exist_ok=True)
     with tempfile.TemporaryDirectory() as work:
         for model, source in (("Plant", PLANT), ("PD", PD), ("PDSampled", PD_SAMPLED),
-                              ("Faulty", FAULTY)):
+                              ("Faulty", FAULTY), ("HoverPD", HOVER_PD)):
             script = os.path.join(work, model + ".py")
             with open(script, "w") as f:
                 f.write(source)

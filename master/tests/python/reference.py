@@ -5,6 +5,12 @@
     reference.py libcosim SSP STEP STOP OUT.csv                    libcosim (libcosimpy)
     reference.py gs       SSP STEP STOP OUT.csv                    a hand-written fmpy loop that
         follows the master's documented algorithm for the PD/Plant feedthrough loop
+    reference.py ssp-params SSP STEP STOP OUT.csv   fmpy.ssp.simulate_ssp on a system with
+        component ParameterBindings (ours in systems/): the bindings are passed as fmpy's
+        parameter_set (fmpy does not read them from the .ssd), String parameters are set
+        with fmi2SetString, and the connector values start at the outputs after
+        initialization (then the connections applied once) instead of fmpy's 0.0, which our
+        controller refuses as a zero attitude quaternion. The stepping loop is fmpy's.
     reference.py validate SSD...                                   pyssp-standard XSD check
 """
 import os
@@ -114,6 +120,63 @@ def run_gs(ssp, step, stop, out):
     write(out, ["time", "controller.u", "plant.x", "plant.v"], rows)
 
 
+def ssd_parameters(ssp):
+    """component.variable -> value from the inline ParameterBindings of an .ssp's components."""
+    import xml.etree.ElementTree as ET
+    from types import SimpleNamespace
+    ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+          "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
+    with zipfile.ZipFile(ssp) as z:
+        root = ET.fromstring(z.read("SystemStructure.ssd"))
+    params = []
+    for comp in root.iter("{%s}Component" % ns["ssd"]):
+        for p in comp.iter("{%s}Parameter" % ns["ssv"]):
+            v = p[0]
+            tag = v.tag.split("}")[1]
+            value = v.get("value")
+            value = {"Real": float, "Integer": int, "String": str,
+                     "Boolean": lambda x: x in ("true", "1")}[tag](value)
+            params.append(SimpleNamespace(name=comp.get("name") + "." + p.get("name"), value=value))
+    return SimpleNamespace(parameters=params)
+
+
+def run_ssp_params(ssp, step, stop, out):
+    import fmpy.ssp.simulation as sim
+    original_set, original_inst, original_step = sim.set_value, sim.instantiate_fmu, sim.do_step
+    original_connections = sim.get_connections
+    state = {"components": [], "connections": None, "first": True}
+
+    def set_value(component, name, value):
+        v = component.variables[name]
+        if v.type == "String":
+            component.fmu.setString([v.valueReference], [value])
+        else:
+            original_set(component, name, value)
+
+    def instantiate(component, *args, **kwargs):
+        original_inst(component, *args, **kwargs)
+        for c in component.connectors:
+            if c.kind == "output":
+                c.value = sim.get_value(component, c.name)
+
+    def connections(system):
+        state["connections"] = original_connections(system)
+        return state["connections"]
+
+    def do_step(component, time, step_size):
+        if state["first"]:
+            state["first"] = False
+            for a, b in state["connections"]:
+                b.value = a.value
+        original_step(component, time, step_size)
+
+    sim.set_value, sim.instantiate_fmu, sim.do_step = set_value, instantiate, do_step
+    sim.get_connections = connections
+    r = sim.simulate_ssp(ssp, stop_time=stop, step_size=step, parameter_set=ssd_parameters(ssp))
+    names = list(r.dtype.names)
+    write(out, names, [[row["time"] + step] + [row[n] for n in names[1:]] for row in r])
+
+
 def validate(*files):
     from pyssp_standard.ssd import SSD
     bad = 0
@@ -133,5 +196,5 @@ if __name__ == "__main__":
     if mode == "validate":
         validate(*args)
     else:
-        f = {"fmu": run_fmu, "ssp": run_ssp, "libcosim": run_libcosim, "gs": run_gs}[mode]
+        f = {"fmu": run_fmu, "ssp": run_ssp, "ssp-params": run_ssp_params, "libcosim": run_libcosim, "gs": run_gs}[mode]
         f(args[0], float(args[1]), float(args[2]), args[3], *args[4:])

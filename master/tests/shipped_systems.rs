@@ -1,0 +1,255 @@
+//! The shipped systems (systems/*.ssd): up to date with their generator, run by our master,
+//! libcosim and fmpy; convergence in the communication step; a pythonfmu controller flying our
+//! Quadrotor plant.
+//!
+//! Tolerances (measured values are printed by the tests):
+//! - libcosim and fmpy.simulate_ssp (patched only in its start values, see reference.py
+//!   `ssp-params`) use the same Jacobi algorithm: they agree with each other to 1e-12.
+//! - Our master evaluates the controller's feedthrough (voltages from the plant state at the
+//!   same point) within the communication point; they see it one step late. On the quadrotor
+//!   roll step, 2 s at h = 1 ms, that is |d qx| ~ 6e-4 (phi ~ 1.2e-3 rad of the 1 rad step) and
+//!   |d z| ~ 5e-4 m: asserted below 3e-3, and nonzero.
+
+mod common;
+use common::*;
+use std::path::{Path, PathBuf};
+
+fn fmu_dir() -> PathBuf {
+    manifest().join("../target/fmu")
+}
+
+/// The FMUs of `cargo run --release -p fmu-build`, or `None` with a notice (a failure when
+/// CI=true).
+fn fmus(test: &str) -> Option<PathBuf> {
+    let d = fmu_dir();
+    if d.join("Quadrotor.fmu").is_file() && d.join("QuadController.fmu").is_file() {
+        return Some(d);
+    }
+    let msg = format!("{test}: needs target/fmu/*.fmu (run `cargo run --release -p fmu-build`)");
+    if std::env::var("CI").as_deref() == Ok("true") {
+        panic!("{msg}");
+    }
+    eprintln!("notice: skipping {msg}");
+    None
+}
+
+#[test]
+fn committed_systems_are_what_the_generator_writes() {
+    let dir = manifest().join("../systems");
+    let mut stale = Vec::new();
+    for (name, text) in cosim::shipped::shipped_files().unwrap() {
+        match std::fs::read_to_string(dir.join(&name)) {
+            Ok(on_disk) if on_disk == text => {}
+            _ => stale.push(name),
+        }
+    }
+    assert!(
+        stale.is_empty(),
+        "stale systems/ files (run `cargo run --release -p cosim -- write-systems systems` and commit): {stale:?}"
+    );
+}
+
+fn quad_roll() -> cosim::shipped::SystemSpec {
+    let spec = cosim::shipped::step_tests()
+        .into_iter()
+        .find(|s| s.name() == "quadrotor-roll-step")
+        .unwrap();
+    cosim::shipped::step_system(&spec).unwrap()
+}
+
+fn run_ours(system: &Path, out: &Path, extra: &[&str]) {
+    let mut args = vec![
+        "run",
+        system.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = cosim(None, &args);
+    assert!(o.status.success(), "cosim {args:?}: {}", stderr(&o));
+}
+
+fn run_tool(py: &Py, mode: &str, ssp: &Path, step: &str, stop: &str, out: &Path) {
+    run_py(
+        py,
+        &[
+            mode,
+            ssp.to_str().unwrap(),
+            step,
+            stop,
+            out.to_str().unwrap(),
+        ],
+    );
+}
+
+/// Largest |a - b| over the times both have, for times <= `stop`.
+fn diff_until(a: &[(f64, f64)], b: &[(f64, f64)], stop: f64) -> (f64, usize) {
+    let b: Vec<(f64, f64)> = b.iter().copied().filter(|p| p.0 <= stop + 1e-9).collect();
+    max_diff(a, &b)
+}
+
+#[test]
+fn quadrotor_roll_step_agrees_with_libcosim_and_fmpy() {
+    let Some(fmus) = fmus("agreement") else {
+        return;
+    };
+    let Some(py) = python("agreement") else {
+        return;
+    };
+    let dir = scratch("shipped-agreement");
+    let ssp = dir.join("roll.ssp");
+    cosim::shipped::ssp_archive(&quad_roll(), &fmus, &ssp).unwrap();
+    let (ours, lc, fm) = (
+        dir.join("ours.csv"),
+        dir.join("libcosim.csv"),
+        dir.join("fmpy.csv"),
+    );
+    run_ours(&ssp, &ours, &["--stop", "2"]);
+    run_tool(py, "libcosim", &ssp, "0.001", "2", &lc);
+    run_tool(py, "ssp-params", &ssp, "0.001", "2", &fm);
+    let (a, b, c) = (read_csv(&ours), read_csv(&lc), read_csv(&fm));
+    for v in ["plant.qx", "plant.z", "plant.phi"] {
+        let (d, n) = diff_until(&column(&b, v), &column(&c, v), 2.0);
+        eprintln!("{v}: libcosim vs fmpy.simulate_ssp: max |diff| {d:e} over {n} points");
+        assert!(n >= 1999 && d <= 1e-12, "{v}: {d:e} over {n}");
+        let (d, n) = diff_until(&column(&a, v), &column(&b, v), 2.0);
+        eprintln!("{v}: ours vs libcosim (controller feedthrough one step late there): max |diff| {d:e} over {n} points");
+        assert!(n >= 1999 && d < 3e-3 && d > 0.0, "{v}: {d:e} over {n}");
+    }
+}
+
+#[test]
+fn halving_the_communication_step_converges() {
+    let Some(_) = fmus("convergence") else {
+        return;
+    };
+    let system = manifest().join("../systems/quadrotor-roll-step.ssd");
+    let dir = scratch("shipped-convergence");
+    let run = |h: f64| {
+        let out = dir.join(format!("h{h}.csv"));
+        run_ours(&system, &out, &["--step", &h.to_string(), "--stop", "2"]);
+        let x = column(&read_csv(&out), "plant.phi");
+        // On the coarsest grid.
+        x.into_iter()
+            .filter(|(t, _)| ((t / 0.004).round() * 0.004 - t).abs() < 1e-9)
+            .collect::<Vec<_>>()
+    };
+    let reference = run(0.000125);
+    let steps = [0.004, 0.002, 0.001, 0.0005];
+    let mut errors = Vec::new();
+    for &h in &steps {
+        let (e, n) = max_diff(&run(h), &reference);
+        assert_eq!(n, 501, "h = {h}");
+        errors.push(e);
+    }
+    for i in 1..errors.len() {
+        let order = (errors[i - 1] / errors[i]).log2();
+        eprintln!(
+            "phi: h {} -> {}: error {:.3e} -> {:.3e} rad, observed order {order:.2}",
+            steps[i - 1],
+            steps[i],
+            errors[i - 1],
+            errors[i]
+        );
+        assert!((0.7..2.5).contains(&order), "order {order}");
+    }
+}
+
+#[test]
+fn a_pythonfmu_controller_flies_our_quadrotor_plant() {
+    let Some(fmus) = fmus("pythonfmu_controller") else {
+        return;
+    };
+    let Some(py) = python("pythonfmu_controller") else {
+        return;
+    };
+    let dir = scratch("shipped-hoverpd");
+    std::fs::create_dir_all(dir.join("resources")).unwrap();
+    std::fs::copy(
+        pyfmus(py).join("HoverPD.fmu"),
+        dir.join("resources/HoverPD.fmu"),
+    )
+    .unwrap();
+    std::fs::copy(
+        fmus.join("Quadrotor.fmu"),
+        dir.join("resources/Quadrotor.fmu"),
+    )
+    .unwrap();
+    let mut connections = String::new();
+    for i in 1..=4 {
+        connections.push_str(&format!(
+            "      <ssd:Connection startElement=\"controller\" startConnector=\"rotor_speed_{i}\" endElement=\"plant\" endConnector=\"rotor_speed_{i}\"/>\n"
+        ));
+    }
+    for v in ["z", "vz"] {
+        connections.push_str(&format!(
+            "      <ssd:Connection startElement=\"plant\" startConnector=\"{v}\" endElement=\"controller\" endConnector=\"{v}\"/>\n"
+        ));
+    }
+    let ssd = format!(
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription version="1.0" name="hoverpd"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
+    xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+    xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues">
+  <ssd:System name="hoverpd">
+    <ssd:Elements>
+      <ssd:Component name="controller" source="resources/HoverPD.fmu"/>
+      <ssd:Component name="plant" source="resources/Quadrotor.fmu">
+        <ssd:ParameterBindings>
+          <ssd:ParameterBinding>
+            <ssd:ParameterValues>
+              <ssv:ParameterSet version="1.0" name="start">
+                <ssv:Parameters>
+                  <ssv:Parameter name="z_start"><ssv:Real value="1.0"/></ssv:Parameter>
+                </ssv:Parameters>
+              </ssv:ParameterSet>
+            </ssd:ParameterValues>
+          </ssd:ParameterBinding>
+        </ssd:ParameterBindings>
+      </ssd:Component>
+    </ssd:Elements>
+    <ssd:Connections>
+{connections}    </ssd:Connections>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0" stopTime="6"/>
+</ssd:SystemStructureDescription>
+"#
+    );
+    let path = dir.join("hoverpd.ssd");
+    std::fs::write(&path, ssd).unwrap();
+    let out = dir.join("hoverpd.csv");
+    let o = cosim(
+        Some(py),
+        &[
+            "run",
+            path.to_str().unwrap(),
+            "--step",
+            "0.01",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = read_csv(&out);
+    let z = column(&csv, "plant.z");
+    let phi = column(&csv, "plant.phi");
+    let hover_error = z
+        .iter()
+        .filter(|(t, _)| *t < 1.0)
+        .map(|(_, z)| (z - 1.0).abs())
+        .fold(0.0, f64::max);
+    let (t_end, z_end) = *z.last().unwrap();
+    let reach = z
+        .iter()
+        .find(|(t, z)| *t >= 1.0 && *z >= 1.95)
+        .map(|(t, _)| t - 1.0);
+    let tilt = phi.iter().map(|(_, p)| p.abs()).fold(0.0, f64::max);
+    eprintln!(
+        "HoverPD (pythonfmu) on our Quadrotor: hover |z - 1| <= {hover_error:.2e} m before the step; z({t_end}) = {z_end:.4} m; 95 % of the +1 m step after {reach:?} s; max |phi| {tilt:.1e} rad"
+    );
+    assert!(hover_error < 1e-3, "hover error {hover_error}");
+    assert!((z_end - 2.0).abs() < 0.02, "z(6) = {z_end}");
+    assert!(reach.is_some_and(|r| r < 3.0), "reach {reach:?}");
+    assert!(tilt < 1e-6, "tilt {tilt}");
+}
