@@ -178,7 +178,9 @@ impl CoefficientTable {
 
 /// Indices below/above `x` in a sorted grid and the weight of the upper one (held at the ends).
 fn bracket(grid: &[f64], x: f64) -> (usize, usize, f64) {
-    if grid.len() == 1 || x <= grid[0] {
+    // `!(x > grid[0])` also holds for NaN (a non-finite airspeed): the low end, not an index
+    // below 0 (found by the FMU fuzzer: a wind input of -1.8e308 panicked here).
+    if grid.len() == 1 || !(x > grid[0]) {
         return (0, 0, 0.0);
     }
     let last = grid.len() - 1;
