@@ -16,6 +16,23 @@ pub use motor::Motor;
 pub use plant::{Plant, QuadrotorAirframe, SixMotorAirframe};
 pub use reference::{MissionPlanner, StepReference};
 
+/// The most internal integration steps one fmi2DoStep may take (plant and motor). A longer
+/// communication step would keep the host waiting for minutes or forever (a step of 1e9 s
+/// at 1 ms is 10^12 RK4 steps): it is refused with fmi2Discard and a message, and the
+/// state stays at the start of the step, so the master can retry with a shorter step.
+pub const MAX_SUBSTEPS_PER_DO_STEP: f64 = 1e6;
+
+/// `Some(message)` when a step of `h` s at internal steps of at most `max_step` s needs more
+/// than [`MAX_SUBSTEPS_PER_DO_STEP`] internal steps.
+pub fn too_many_substeps(h: f64, max_step: f64) -> Option<String> {
+    let n = h / max_step;
+    (n > MAX_SUBSTEPS_PER_DO_STEP).then(|| {
+        format!(
+            "a communication step of {h} s needs {n:.3e} internal steps of at most {max_step} s, more than the limit of {MAX_SUBSTEPS_PER_DO_STEP:e}; the state is kept at the start of the step: use a shorter communication step"
+        )
+    })
+}
+
 /// The quadrotor plant FMU.
 pub type Quadrotor = Plant<QuadrotorAirframe>;
 /// The six-motor plant FMU.

@@ -125,6 +125,10 @@ pub struct Motor {
     motor: Option<DcMotor>,
     state: MotorState,
     substeps_per_ms: usize,
+    /// The commanded voltage of the last step was clamped (a warning is logged once per
+    /// episode, as the plant does for rotor speeds). Not part of the FMU state: it only
+    /// decides whether a warning is repeated.
+    clamping: bool,
 }
 
 impl Motor {
@@ -352,6 +356,7 @@ impl FmuModel for Motor {
             motor: None,
             state: MotorState::default(),
             substeps_per_ms: 4,
+            clamping: false,
         })
     }
 
@@ -378,11 +383,12 @@ impl FmuModel for Motor {
             current_a: if motor.parameters.inductance_h > 0.0 {
                 0.0
             } else {
-                (voltage
+                ((voltage
                     - motor.parameters.back_emf_constant_v_s_rad
                         * motor.parameters.gear_ratio
                         * start)
-                    / motor.parameters.resistance_ohm
+                    / motor.parameters.resistance_ohm)
+                    .max(0.0)
             },
         };
         self.motor = Some(motor);
@@ -395,19 +401,36 @@ impl FmuModel for Motor {
         Ok(())
     }
 
-    fn do_step(&mut self, _t: f64, h: f64, values: &mut Values, _log: &Logger) -> StepOutcome {
+    fn do_step(&mut self, _t: f64, h: f64, values: &mut Values, log: &Logger) -> StepOutcome {
         let Some(motor) = &self.motor else {
             return StepOutcome::Error("doStep before initialisation".into());
         };
+        let commanded = values.real(self.voltage);
+        let supply = values.real(self.supply_voltage);
+        let applied = motor.terminal_voltage(commanded, supply);
+        match (applied != commanded, self.clamping) {
+            (true, false) => {
+                log.warning(format_args!(
+                    "voltage input = {commanded} V is outside [0, min(supply_voltage = {supply} V, max_voltage = {} V)]: clamped to {applied} V (further clamping in this episode is not reported)",
+                    motor.parameters.max_voltage_v
+                ));
+                self.clamping = true;
+            }
+            (false, true) => self.clamping = false,
+            _ => {}
+        }
         let before = self.state;
         // The electrical time constant L/R can be far shorter than the mechanical one: take
         // enough sub-steps for both (RK4 is stable for h < 2.78 tau).
-        let mut substeps =
-            multirotor::dynamics::substep_count(h, 1e-3 / self.substeps_per_ms as f64);
+        let mut max_step = 1e-3 / self.substeps_per_ms as f64;
         if motor.parameters.inductance_h > 0.0 {
             let electrical_tau = motor.parameters.inductance_h / motor.parameters.resistance_ohm;
-            substeps = substeps.max(multirotor::dynamics::substep_count(h, electrical_tau));
+            max_step = max_step.min(electrical_tau);
         }
+        if let Some(why) = crate::too_many_substeps(h, max_step) {
+            return StepOutcome::Discard(why);
+        }
+        let substeps = multirotor::dynamics::substep_count(h, max_step);
         motor.step(
             &mut self.state,
             values.real(self.voltage),

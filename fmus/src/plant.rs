@@ -566,6 +566,9 @@ impl<A: AirframeChoice> FmuModel for Plant<A> {
         let Some(vehicle) = self.vehicle.as_mut() else {
             return StepOutcome::Error("doStep before initialisation".into());
         };
+        if let Some(why) = crate::too_many_substeps(h, max_step) {
+            return StepOutcome::Discard(why);
+        }
         let before = (vehicle.state, vehicle.on_ground, vehicle.time_s);
         let was_on_ground = vehicle.on_ground;
         vehicle.advance(&self.inputs, h, max_step);
