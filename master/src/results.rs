@@ -28,11 +28,6 @@ pub fn error_file_for(csv: &Path) -> PathBuf {
     csv.with_file_name(name)
 }
 
-fn format_value(v: f64) -> String {
-    // Shortest representation that reads back to the same f64.
-    format!("{v:?}")
-}
-
 /// Loads `system` (a .ssd or .ssp) and runs it to the stop time into `csv`.
 ///
 /// Returns `Err` only when nothing could be run (the system did not load); an error during the
@@ -80,13 +75,18 @@ pub fn run_to_csv(
     let mut shown = false;
     let mut rows = 0u64;
     let mut end_time = sys.time();
+    // Values as `{:?}`: the shortest text that reads back to the same f64. One line buffer
+    // for the whole run, formatted into directly (no String per value).
+    let mut line = String::new();
     let result = sys.run(|t, values| {
-        let mut line = format_value(t);
+        use std::fmt::Write as _;
+        line.clear();
+        let _ = write!(line, "{t:?}");
         for v in values {
-            line.push(',');
-            line.push_str(&format_value(*v));
+            let _ = write!(line, ",{v:?}");
         }
-        writeln!(out, "{line}")
+        line.push('\n');
+        out.write_all(line.as_bytes())
             .map_err(|e| Error::new(format!("cannot write {}: {e}", csv.display())))?;
         rows += 1;
         end_time = t;

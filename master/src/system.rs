@@ -22,6 +22,10 @@
 //! it is connected to, which was read before in the same walk. Outputs with direct feedthrough
 //! are so computed from inputs at the same time point (Gauss-Seidel over the feedthrough
 //! graph); outputs without it only depend on the state the last `fmi2DoStep` left.
+//! The walk is executed in batches (one `fmi2GetReal`/`fmi2SetReal`... call with every value
+//! reference of a component that the order allows to go together, see `batches`): the same
+//! values with a fraction of the calls. With `--log-fmi-calls`, or to name the variable of a
+//! failing call, the calls are made one variable at a time in exactly the order above.
 //!
 //! **Initialization**: instantiate every component (SSD order), `fmi2SetupExperiment(no
 //! tolerance, start, stop)`, set the start values (ParameterBindings in document order, then
@@ -125,12 +129,47 @@ enum Action {
     Set(usize),
 }
 
+/// The base type a batch passes (Enumeration travels as Integer).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+enum Kind {
+    Real,
+    Integer,
+    Boolean,
+}
+
+fn kind_of(ty: VarType) -> Kind {
+    match ty {
+        VarType::Real => Kind::Real,
+        VarType::Boolean => Kind::Boolean,
+        // Strings never travel (no slots are made for them).
+        VarType::Integer | VarType::Enumeration | VarType::String => Kind::Integer,
+    }
+}
+
+/// Several plan actions of one component, one direction and one type that no action
+/// between them depends on: executed as one fmi2GetXXX/fmi2SetXXX call with every value
+/// reference, instead of one call per variable.
+#[derive(Debug, Clone)]
+struct Batch {
+    comp: usize,
+    get: bool,
+    kind: Kind,
+    /// Output slots (get) or input slots (set), in plan order.
+    slots: Vec<usize>,
+    vrs: Vec<u32>,
+}
+
 /// A loaded, initialized system.
 pub struct System {
     components: Vec<Component>,
     outputs: Vec<OutSlot>,
     inputs: Vec<InSlot>,
     plan: Vec<Action>,
+    /// The plan as one fmi2Get/fmi2Set call per run of same-component, same-type actions
+    /// (see [`batches`]); scratch buffers for their values.
+    batches: Vec<Batch>,
+    real_buf: Vec<f64>,
+    int_buf: Vec<i32>,
     start: f64,
     stop: f64,
     step: f64,
@@ -381,6 +420,8 @@ impl System {
             });
         }
         let plan = plan(&components, &outputs, &inputs)?;
+        let batches = batches(&components, &outputs, &inputs, &plan);
+        let widest = batches.iter().map(|b| b.slots.len()).max().unwrap_or(0);
 
         // Times and step.
         let start = options.start.or(desc.start_time).unwrap_or(0.0);
@@ -414,6 +455,9 @@ impl System {
             outputs,
             inputs,
             plan,
+            batches,
+            real_buf: vec![0.0; widest],
+            int_buf: vec![0; widest],
             start,
             stop,
             step,
@@ -579,7 +623,125 @@ impl System {
     }
 
     /// One walk of the evaluation order at the current communication point.
+    ///
+    /// Executed batch by batch (one fmi2Get/fmi2Set call per [`Batch`]): the same values
+    /// as walking the plan one variable at a time, since a batch only groups actions that
+    /// do not depend on one another. With `--log-fmi-calls`, or when a batched call fails
+    /// or reads a non-finite value, the calls are made one variable at a time as the plan
+    /// lists them, so that the log and the error name each variable.
     fn propagate(&mut self) -> Result<()> {
+        if self.log_calls {
+            return self.propagate_each();
+        }
+        let batches = std::mem::take(&mut self.batches);
+        let mut result = Ok(());
+        for batch in &batches {
+            if !self.run_batch(batch) {
+                result = self.replay(batch);
+                if result.is_err() {
+                    break;
+                }
+            }
+        }
+        self.batches = batches;
+        result
+    }
+
+    /// One batched call; false when it failed (or read a non-finite Real) and must be
+    /// replayed one variable at a time for the error.
+    fn run_batch(&mut self, b: &Batch) -> bool {
+        let n = b.slots.len();
+        let inst = self.components[b.comp]
+            .instance
+            .as_mut()
+            .expect("instantiated in initialize");
+        if b.get {
+            match b.kind {
+                Kind::Real => {
+                    let buf = &mut self.real_buf[..n];
+                    if fmi_status(inst.get_real(&b.vrs, buf)).is_err() {
+                        return false;
+                    }
+                    for (&o, &v) in b.slots.iter().zip(buf.iter()) {
+                        if !v.is_finite() {
+                            return false;
+                        }
+                        self.outputs[o].value = Scalar::Real(v);
+                    }
+                }
+                Kind::Integer | Kind::Boolean => {
+                    let buf = &mut self.int_buf[..n];
+                    let r = if b.kind == Kind::Integer {
+                        inst.get_integer(&b.vrs, buf)
+                    } else {
+                        inst.get_boolean(&b.vrs, buf)
+                    };
+                    if fmi_status(r).is_err() {
+                        return false;
+                    }
+                    for (&o, &v) in b.slots.iter().zip(buf.iter()) {
+                        self.outputs[o].value = if b.kind == Kind::Integer {
+                            Scalar::Integer(v)
+                        } else {
+                            Scalar::Boolean(v != 0)
+                        };
+                    }
+                }
+            }
+        } else {
+            let outputs = &self.outputs;
+            let source = |i: usize| outputs[self.inputs[i].source].value;
+            let r = match b.kind {
+                Kind::Real => {
+                    let buf = &mut self.real_buf[..n];
+                    for (x, &i) in buf.iter_mut().zip(&b.slots) {
+                        match source(i) {
+                            Scalar::Real(v) => *x = v,
+                            _ => return false,
+                        }
+                    }
+                    inst.set_real(&b.vrs, buf)
+                }
+                Kind::Integer | Kind::Boolean => {
+                    let buf = &mut self.int_buf[..n];
+                    for (x, &i) in buf.iter_mut().zip(&b.slots) {
+                        match (b.kind, source(i)) {
+                            (Kind::Integer, Scalar::Integer(v)) => *x = v,
+                            (Kind::Boolean, Scalar::Boolean(v)) => *x = v as i32,
+                            _ => return false,
+                        }
+                    }
+                    if b.kind == Kind::Integer {
+                        inst.set_integer(&b.vrs, buf)
+                    } else {
+                        inst.set_boolean(&b.vrs, buf)
+                    }
+                }
+            };
+            if fmi_status(r).is_err() {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// A failed batch again, one variable at a time (the error names the variable).
+    fn replay(&mut self, b: &Batch) -> Result<()> {
+        for &slot in &b.slots {
+            if b.get {
+                let (ci, var) = (self.outputs[slot].comp, self.outputs[slot].var.clone());
+                self.outputs[slot].value = self.get_scalar(ci, &var)?;
+            } else {
+                let (ci, var) = (self.inputs[slot].comp, self.inputs[slot].var.clone());
+                let value = self.outputs[self.inputs[slot].source].value;
+                self.set_scalar(ci, &var, value)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The plan walked one variable at a time (one fmi2 call per action).
+    fn propagate_each(&mut self) -> Result<()> {
         for i in 0..self.plan.len() {
             match self.plan[i] {
                 Action::Get(o) => {
@@ -879,6 +1041,86 @@ fn make_workdir(options: &Options) -> Result<tempfile::TempDir> {
             ))
             .file(&base)
         })
+}
+
+/// Groups the plan into batches. Every action gets a level: a set is one above the get of
+/// its source, a get one above the highest set of an input it depends on directly (0 for an
+/// output without direct feedthrough). Actions of one level do not depend on one another, so
+/// those of one component, direction and type form one batch; batches run level by level
+/// (within a level in the order the plan first reaches them), which respects every edge of
+/// the evaluation graph.
+fn batches(
+    components: &[Component],
+    outputs: &[OutSlot],
+    inputs: &[InSlot],
+    plan: &[Action],
+) -> Vec<Batch> {
+    let no = outputs.len();
+    let mut level = vec![0usize; no + inputs.len()];
+    for action in plan {
+        match *action {
+            Action::Get(o) => {
+                let out = &outputs[o];
+                level[o] = inputs
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, inp)| {
+                        inp.comp == out.comp
+                            && components[out.comp].fmu.feeds_through(&out.var, &inp.var)
+                    })
+                    .map(|(i, _)| level[no + i] + 1)
+                    .max()
+                    .unwrap_or(0);
+            }
+            Action::Set(i) => level[no + i] = level[inputs[i].source] + 1,
+        }
+    }
+    let mut out: Vec<(usize, Batch)> = Vec::new();
+    let mut index = std::collections::HashMap::new();
+    for action in plan {
+        let (l, comp, get, kind, slot, vr) = match *action {
+            Action::Get(o) => {
+                let v = &outputs[o];
+                (
+                    level[o],
+                    v.comp,
+                    true,
+                    kind_of(v.var.ty),
+                    o,
+                    v.var.value_reference,
+                )
+            }
+            Action::Set(i) => {
+                let v = &inputs[i];
+                (
+                    level[no + i],
+                    v.comp,
+                    false,
+                    kind_of(v.var.ty),
+                    i,
+                    v.var.value_reference,
+                )
+            }
+        };
+        let k = *index.entry((l, comp, get, kind)).or_insert_with(|| {
+            out.push((
+                l,
+                Batch {
+                    comp,
+                    get,
+                    kind,
+                    slots: Vec::new(),
+                    vrs: Vec::new(),
+                },
+            ));
+            out.len() - 1
+        });
+        out[k].1.slots.push(slot);
+        out[k].1.vrs.push(vr);
+    }
+    // Stable: within a level, the order of first appearance in the plan.
+    out.sort_by_key(|(l, _)| *l);
+    out.into_iter().map(|(_, b)| b).collect()
 }
 
 /// Orders the gets and sets of a communication point; refuses algebraic loops.
