@@ -170,7 +170,10 @@ fn main() {
         );
         report("ClosedLoop six-motor, ideal rotor speeds", &stats(&r[0]));
         report("ClosedLoop six-motor, DC motors + battery", &stats(&r[1]));
-        report("ClosedLoop quadrotor (crazyflie21-brushed), ideal", &stats(&r[2]));
+        report(
+            "ClosedLoop quadrotor (crazyflie21-brushed), ideal",
+            &stats(&r[2]),
+        );
         report("rk4 step six-motor (peer)", &stats(&r[3]));
         report_ratio(
             "ClosedLoop six-motor ideal / rk4 step",
