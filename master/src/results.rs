@@ -43,6 +43,16 @@ pub fn run_to_csv(
     let write_error = |e: &Error| {
         let _ = std::fs::write(&err_path, format!("{e}\n"));
     };
+    // Until the run ends the marker says so: if the process dies (an FMU that aborts or
+    // crashes takes the in-process master with it), the CSV is left marked as partial.
+    let _ = std::fs::write(
+        &err_path,
+        format!(
+            "run of {} started and not finished: the rows in {} are partial (the process ended without reporting, e.g. an FMU aborted or crashed)\n",
+            system.display(),
+            csv.display()
+        ),
+    );
     let mut sys = match System::load(system, options) {
         Ok(s) => s,
         Err(e) => {
@@ -88,6 +98,9 @@ pub fn run_to_csv(
         line.push('\n');
         out.write_all(line.as_bytes())
             .map_err(|e| Error::new(format!("cannot write {}: {e}", csv.display())))?;
+        // Each row reaches the file before the next step, so a crash keeps it.
+        out.flush()
+            .map_err(|e| Error::new(format!("cannot write {}: {e}", csv.display())))?;
         rows += 1;
         end_time = t;
         if progress {
@@ -106,12 +119,15 @@ pub fn run_to_csv(
     out.flush()?;
     let result = result.and_then(|_| sys.terminate());
     match result {
-        Ok(()) => Ok(RunSummary {
-            rows,
-            end_time,
-            error: None,
-            error_file: None,
-        }),
+        Ok(()) => {
+            let _ = std::fs::remove_file(&err_path);
+            Ok(RunSummary {
+                rows,
+                end_time,
+                error: None,
+                error_file: None,
+            })
+        }
         Err(e) => {
             write_error(&e);
             Ok(RunSummary {

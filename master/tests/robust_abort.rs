@@ -2,10 +2,11 @@
 //!
 //! The master loads FMUs in process (as fmpy and libcosim do), so an abort() kills the
 //! master with SIGABRT: nothing can report it by name from inside. This test pins down what
-//! is true then: the process ends by the signal, not by a hang, and nothing was written
-//! outside the working folder; what the CSV holds then is whatever the buffered writer had
-//! flushed. Running untrusted FMUs in a child process, so that the master survives an abort
-//! and marks the partial results, is future work (README "Robustness").
+//! is true then: the process ends by the signal, not by a hang; nothing was written outside
+//! the working folder; the rows computed before the abort are in the CSV (each row is flushed
+//! before the next step) and `<csv>.error.txt` marks them as partial. Running untrusted FMUs
+//! in a child process, so that the master survives an abort and names the FMU, is future
+//! work (fuzz/README.md).
 
 mod common;
 use common::scratch;
@@ -84,9 +85,16 @@ fn an_fmu_that_aborts_kills_the_in_process_master_by_signal_and_nothing_escapes(
         .collect();
     assert_eq!(before, after);
     assert!(!dir.parent().unwrap().join("r.csv").exists());
-    let left: Vec<_> = std::fs::read_dir(&work)
-        .unwrap()
-        .map(|e| e.unwrap().file_name())
-        .collect();
-    eprintln!("left in the working folder after the abort: {left:?}");
+    // The rows before the abort (t = 0 .. 0.5) are on disk, and the marker says the run
+    // did not finish.
+    let text = std::fs::read_to_string(&out).unwrap();
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    eprintln!("CSV after the abort:\n{text}");
+    assert_eq!(rows.len(), 6, "{text}");
+    assert!(rows[5].starts_with("0.5"), "{text}");
+    let marker = std::fs::read_to_string(cosim::results::error_file_for(&out)).unwrap();
+    assert!(
+        marker.contains("not finished") && marker.contains("partial"),
+        "{marker}"
+    );
 }
