@@ -352,9 +352,13 @@ impl Allocator {
         let base = self.unbounded(&rest);
         let per_newton = self.unbounded(&unit);
         let (mut low, mut high) = (0.0_f64, f64::INFINITY);
+        // A rotor that takes no part in the thrust (a pusher) has a per-newton share that is
+        // zero up to the round-off of the pseudo-inverse; bounding the thrust by that noise
+        // would give the thrust up entirely, so it counts as zero.
+        let largest_share = per_newton.iter().fold(0.0_f64, |m, t| m.max(t.abs()));
         for i in 0..base.len() {
             let (b, t, u) = (base[i], per_newton[i], self.upper[i]);
-            if t.abs() < 1e-300 {
+            if t.abs() <= 1e-9 * largest_share {
                 if b < -1e-12 * u || b > u * (1.0 + 1e-12) {
                     return None;
                 }
