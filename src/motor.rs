@@ -9,6 +9,11 @@
 //!
 //! The terminal voltage is the commanded voltage clamped to `[0, supply]` (a motor driver
 //! cannot give more than the battery has, nor reverse a unidirectional ESC).
+//!
+//! The driver is unidirectional (a low-side switch with a freewheeling diode, as on toy
+//! quadrotors and the Crazyflie): the current never flows back into the battery, so when the
+//! back-EMF exceeds the applied voltage the current is 0 and the propeller coasts down under
+//! its own drag instead of braking regeneratively.
 
 use crate::error::{require_non_negative, require_positive, ModelError};
 use serde::{Deserialize, Serialize};
@@ -139,8 +144,10 @@ impl DcMotor {
 
     fn algebraic_current(&self, voltage_v: f64, rotor_speed_rad_s: f64) -> f64 {
         let p = &self.parameters;
-        (voltage_v - p.back_emf_constant_v_s_rad * p.gear_ratio * rotor_speed_rad_s)
-            / p.resistance_ohm
+        // The unidirectional driver's diode: no current back into the battery.
+        ((voltage_v - p.back_emf_constant_v_s_rad * p.gear_ratio * rotor_speed_rad_s)
+            / p.resistance_ohm)
+            .max(0.0)
     }
 
     /// Thrust at a rotor speed and axial airspeed (m/s along the thrust axis, positive when
@@ -174,10 +181,16 @@ impl DcMotor {
         let drive_torque = p.gearbox_efficiency * p.gear_ratio * p.torque_constant_n_m_a * current;
         let speed_rate = (drive_torque - load_torque) / self.equivalent_inertia_kg_m2();
         let current_rate = if p.inductance_h > 0.0 {
-            (terminal_voltage_v
+            let rate = (terminal_voltage_v
                 - p.resistance_ohm * current
                 - p.back_emf_constant_v_s_rad * p.gear_ratio * speed)
-                / p.inductance_h
+                / p.inductance_h;
+            // The freewheeling diode: the current decays to zero and stays there.
+            if current <= 0.0 && rate < 0.0 {
+                0.0
+            } else {
+                rate
+            }
         } else {
             0.0
         };
@@ -216,6 +229,8 @@ impl DcMotor {
                     + k4.rotor_speed_rad_s);
             state.current_a +=
                 h / 6.0 * (k1.current_a + 2.0 * k2.current_a + 2.0 * k3.current_a + k4.current_a);
+            // The diode blocks reverse current (a sub-step may overshoot the zero crossing).
+            state.current_a = state.current_a.max(0.0);
         }
         if self.parameters.inductance_h == 0.0 {
             state.current_a = self.algebraic_current(voltage, state.rotor_speed_rad_s);
