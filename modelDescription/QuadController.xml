@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="QuadController" guid="{b83e3939-bfa0-fa87-2e37-3b9d14d178f5}" description="Flight controller for the Quadrotor plant: the thesis&apos;s PD law (law = &quot;thesis&quot;) or the cascaded position controller (law = &quot;cascaded&quot;), allocation through the airframe&apos;s E_B pseudo-inverse; outputs motor voltages and rotor speed references" author="multirotor-fmu developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="fmi-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="QuadController" guid="{916b7901-2846-fd87-b813-f08451cfa59d}" description="Flight controller for the Quadrotor plant: the thesis&apos;s PD law (law = &quot;thesis&quot;) or the cascaded position controller (law = &quot;cascaded&quot;), allocation through the airframe&apos;s E_B pseudo-inverse; outputs motor voltages and rotor speed references" author="multirotor-fmu developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="fmi-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="QuadController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m/s">
@@ -22,6 +22,9 @@
     </Unit>
     <Unit name="V">
       <BaseUnit kg="1" m="2" s="-3" A="-1"/>
+    </Unit>
+    <Unit name="s">
+      <BaseUnit s="1"/>
     </Unit>
   </UnitDefinitions>
   <LogCategories>
@@ -140,45 +143,48 @@
       <Real unit="rad" start="0"/>
     </ScalarVariable>
     <!-- Index 27 -->
-    <ScalarVariable name="supply_voltage" valueReference="24" description="Battery voltage: limits the rotor speeds the allocation may ask for" causality="input" variability="continuous">
+    <ScalarVariable name="supply_voltage" valueReference="24" description="Battery voltage: its low-pass filtered value limits the rotor speeds the allocation may ask for" causality="input" variability="continuous">
       <Real unit="V" min="0" start="4.2"/>
     </ScalarVariable>
     <!-- Index 28 -->
-    <ScalarVariable name="voltage_1" valueReference="25" description="Terminal voltage command for motor 1" causality="output" variability="continuous">
-      <Real unit="V"/>
+    <ScalarVariable name="supply_filter_time_constant" valueReference="25" description="Time constant of the first-order filter on the measured battery voltage" causality="parameter" variability="fixed">
+      <Real unit="s" min="1e-6" start="0.5"/>
     </ScalarVariable>
     <!-- Index 29 -->
-    <ScalarVariable name="voltage_2" valueReference="26" description="Terminal voltage command for motor 2" causality="output" variability="continuous">
+    <ScalarVariable name="voltage_1" valueReference="26" description="Terminal voltage command for motor 1" causality="output" variability="continuous">
       <Real unit="V"/>
     </ScalarVariable>
     <!-- Index 30 -->
-    <ScalarVariable name="voltage_3" valueReference="27" description="Terminal voltage command for motor 3" causality="output" variability="continuous">
+    <ScalarVariable name="voltage_2" valueReference="27" description="Terminal voltage command for motor 2" causality="output" variability="continuous">
       <Real unit="V"/>
     </ScalarVariable>
     <!-- Index 31 -->
-    <ScalarVariable name="voltage_4" valueReference="28" description="Terminal voltage command for motor 4" causality="output" variability="continuous">
+    <ScalarVariable name="voltage_3" valueReference="28" description="Terminal voltage command for motor 3" causality="output" variability="continuous">
       <Real unit="V"/>
     </ScalarVariable>
     <!-- Index 32 -->
-    <ScalarVariable name="rotor_speed_ref_1" valueReference="29" description="Rotor speed reference for rotor 1" causality="output" variability="continuous">
-      <Real unit="rad/s"/>
+    <ScalarVariable name="voltage_4" valueReference="29" description="Terminal voltage command for motor 4" causality="output" variability="continuous">
+      <Real unit="V"/>
     </ScalarVariable>
     <!-- Index 33 -->
-    <ScalarVariable name="rotor_speed_ref_2" valueReference="30" description="Rotor speed reference for rotor 2" causality="output" variability="continuous">
+    <ScalarVariable name="rotor_speed_ref_1" valueReference="30" description="Rotor speed reference for rotor 1" causality="output" variability="continuous">
       <Real unit="rad/s"/>
     </ScalarVariable>
     <!-- Index 34 -->
-    <ScalarVariable name="rotor_speed_ref_3" valueReference="31" description="Rotor speed reference for rotor 3" causality="output" variability="continuous">
+    <ScalarVariable name="rotor_speed_ref_2" valueReference="31" description="Rotor speed reference for rotor 2" causality="output" variability="continuous">
       <Real unit="rad/s"/>
     </ScalarVariable>
     <!-- Index 35 -->
-    <ScalarVariable name="rotor_speed_ref_4" valueReference="32" description="Rotor speed reference for rotor 4" causality="output" variability="continuous">
+    <ScalarVariable name="rotor_speed_ref_3" valueReference="32" description="Rotor speed reference for rotor 3" causality="output" variability="continuous">
+      <Real unit="rad/s"/>
+    </ScalarVariable>
+    <!-- Index 36 -->
+    <ScalarVariable name="rotor_speed_ref_4" valueReference="33" description="Rotor speed reference for rotor 4" causality="output" variability="continuous">
       <Real unit="rad/s"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="28" dependencies="8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
       <Unknown index="29" dependencies="8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
       <Unknown index="30" dependencies="8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
       <Unknown index="31" dependencies="8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
@@ -186,9 +192,9 @@
       <Unknown index="33" dependencies="8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
       <Unknown index="34" dependencies="8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
       <Unknown index="35" dependencies="8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="36" dependencies="8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="28"/>
       <Unknown index="29"/>
       <Unknown index="30"/>
       <Unknown index="31"/>
@@ -196,6 +202,7 @@
       <Unknown index="33"/>
       <Unknown index="34"/>
       <Unknown index="35"/>
+      <Unknown index="36"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="SixMotorController" guid="{a1cf3f27-e0d5-8d90-c368-efdc54d43040}" description="Flight controller for the SixMotor plant: the thesis&apos;s PD law (law = &quot;thesis&quot;) or the cascaded position controller (law = &quot;cascaded&quot;), allocation through the airframe&apos;s E_B pseudo-inverse; outputs motor voltages and rotor speed references" author="multirotor-fmu developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="fmi-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="SixMotorController" guid="{671796d2-0505-230c-ce4f-d532e466f872}" description="Flight controller for the SixMotor plant: the thesis&apos;s PD law (law = &quot;thesis&quot;) or the cascaded position controller (law = &quot;cascaded&quot;), allocation through the airframe&apos;s E_B pseudo-inverse; outputs motor voltages and rotor speed references" author="multirotor-fmu developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="fmi-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="SixMotorController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m/s">
@@ -22,6 +22,9 @@
     </Unit>
     <Unit name="V">
       <BaseUnit kg="1" m="2" s="-3" A="-1"/>
+    </Unit>
+    <Unit name="s">
+      <BaseUnit s="1"/>
     </Unit>
   </UnitDefinitions>
   <LogCategories>
@@ -140,61 +143,64 @@
       <Real unit="rad" start="0"/>
     </ScalarVariable>
     <!-- Index 27 -->
-    <ScalarVariable name="supply_voltage" valueReference="24" description="Battery voltage: limits the rotor speeds the allocation may ask for" causality="input" variability="continuous">
+    <ScalarVariable name="supply_voltage" valueReference="24" description="Battery voltage: its low-pass filtered value limits the rotor speeds the allocation may ask for" causality="input" variability="continuous">
       <Real unit="V" min="0" start="4.2"/>
     </ScalarVariable>
     <!-- Index 28 -->
-    <ScalarVariable name="voltage_1" valueReference="25" description="Terminal voltage command for motor 1" causality="output" variability="continuous">
-      <Real unit="V"/>
+    <ScalarVariable name="supply_filter_time_constant" valueReference="25" description="Time constant of the first-order filter on the measured battery voltage" causality="parameter" variability="fixed">
+      <Real unit="s" min="1e-6" start="0.5"/>
     </ScalarVariable>
     <!-- Index 29 -->
-    <ScalarVariable name="voltage_2" valueReference="26" description="Terminal voltage command for motor 2" causality="output" variability="continuous">
+    <ScalarVariable name="voltage_1" valueReference="26" description="Terminal voltage command for motor 1" causality="output" variability="continuous">
       <Real unit="V"/>
     </ScalarVariable>
     <!-- Index 30 -->
-    <ScalarVariable name="voltage_3" valueReference="27" description="Terminal voltage command for motor 3" causality="output" variability="continuous">
+    <ScalarVariable name="voltage_2" valueReference="27" description="Terminal voltage command for motor 2" causality="output" variability="continuous">
       <Real unit="V"/>
     </ScalarVariable>
     <!-- Index 31 -->
-    <ScalarVariable name="voltage_4" valueReference="28" description="Terminal voltage command for motor 4" causality="output" variability="continuous">
+    <ScalarVariable name="voltage_3" valueReference="28" description="Terminal voltage command for motor 3" causality="output" variability="continuous">
       <Real unit="V"/>
     </ScalarVariable>
     <!-- Index 32 -->
-    <ScalarVariable name="voltage_5" valueReference="29" description="Terminal voltage command for motor 5" causality="output" variability="continuous">
+    <ScalarVariable name="voltage_4" valueReference="29" description="Terminal voltage command for motor 4" causality="output" variability="continuous">
       <Real unit="V"/>
     </ScalarVariable>
     <!-- Index 33 -->
-    <ScalarVariable name="voltage_6" valueReference="30" description="Terminal voltage command for motor 6" causality="output" variability="continuous">
+    <ScalarVariable name="voltage_5" valueReference="30" description="Terminal voltage command for motor 5" causality="output" variability="continuous">
       <Real unit="V"/>
     </ScalarVariable>
     <!-- Index 34 -->
-    <ScalarVariable name="rotor_speed_ref_1" valueReference="31" description="Rotor speed reference for rotor 1" causality="output" variability="continuous">
-      <Real unit="rad/s"/>
+    <ScalarVariable name="voltage_6" valueReference="31" description="Terminal voltage command for motor 6" causality="output" variability="continuous">
+      <Real unit="V"/>
     </ScalarVariable>
     <!-- Index 35 -->
-    <ScalarVariable name="rotor_speed_ref_2" valueReference="32" description="Rotor speed reference for rotor 2" causality="output" variability="continuous">
+    <ScalarVariable name="rotor_speed_ref_1" valueReference="32" description="Rotor speed reference for rotor 1" causality="output" variability="continuous">
       <Real unit="rad/s"/>
     </ScalarVariable>
     <!-- Index 36 -->
-    <ScalarVariable name="rotor_speed_ref_3" valueReference="33" description="Rotor speed reference for rotor 3" causality="output" variability="continuous">
+    <ScalarVariable name="rotor_speed_ref_2" valueReference="33" description="Rotor speed reference for rotor 2" causality="output" variability="continuous">
       <Real unit="rad/s"/>
     </ScalarVariable>
     <!-- Index 37 -->
-    <ScalarVariable name="rotor_speed_ref_4" valueReference="34" description="Rotor speed reference for rotor 4" causality="output" variability="continuous">
+    <ScalarVariable name="rotor_speed_ref_3" valueReference="34" description="Rotor speed reference for rotor 3" causality="output" variability="continuous">
       <Real unit="rad/s"/>
     </ScalarVariable>
     <!-- Index 38 -->
-    <ScalarVariable name="rotor_speed_ref_5" valueReference="35" description="Rotor speed reference for rotor 5" causality="output" variability="continuous">
+    <ScalarVariable name="rotor_speed_ref_4" valueReference="35" description="Rotor speed reference for rotor 4" causality="output" variability="continuous">
       <Real unit="rad/s"/>
     </ScalarVariable>
     <!-- Index 39 -->
-    <ScalarVariable name="rotor_speed_ref_6" valueReference="36" description="Rotor speed reference for rotor 6" causality="output" variability="continuous">
+    <ScalarVariable name="rotor_speed_ref_5" valueReference="36" description="Rotor speed reference for rotor 5" causality="output" variability="continuous">
+      <Real unit="rad/s"/>
+    </ScalarVariable>
+    <!-- Index 40 -->
+    <ScalarVariable name="rotor_speed_ref_6" valueReference="37" description="Rotor speed reference for rotor 6" causality="output" variability="continuous">
       <Real unit="rad/s"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="28" dependencies="8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
       <Unknown index="29" dependencies="8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
       <Unknown index="30" dependencies="8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
       <Unknown index="31" dependencies="8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
@@ -206,9 +212,9 @@
       <Unknown index="37" dependencies="8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
       <Unknown index="38" dependencies="8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
       <Unknown index="39" dependencies="8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="40" dependencies="8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="28"/>
       <Unknown index="29"/>
       <Unknown index="30"/>
       <Unknown index="31"/>
@@ -220,6 +226,7 @@
       <Unknown index="37"/>
       <Unknown index="38"/>
       <Unknown index="39"/>
+      <Unknown index="40"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -203,8 +203,10 @@ impl FmuModel for Battery {
         let battery = BatteryModel::new(parameters)
             .map_err(|e| format!("{e} (preset {name:?} with the parameters set by the host)"))?;
         self.soc = battery.parameters.initial_state_of_charge;
-        self.held_current_a = self.total_input_current(values);
-        self.previous_current_a = self.held_current_a;
+        // No current has flowed before the start: the pack starts at its open-circuit voltage
+        // (the motors' stall currents at t = 0 act from the first step on).
+        self.held_current_a = 0.0;
+        self.previous_current_a = 0.0;
         self.energy_j = 0.0;
         self.empty_reported = false;
         self.battery = Some(battery);

@@ -205,6 +205,11 @@ pub struct ControllerModel<A: ControllerChoice> {
     /// Sample period used for the outputs at a communication point: the last step size
     /// (the default experiment's step before the first step).
     sample_period_s: f64,
+    supply_filter_time_constant: RealRef,
+    /// The battery voltage as the controller measures it: low-pass filtered, as flight
+    /// controllers do. The rotor speed limits follow from it; with the raw voltage the limits
+    /// would follow the sag of each inrush and chatter between full and zero command.
+    filtered_supply_v: f64,
     _airframe: PhantomData<A>,
 }
 
@@ -247,7 +252,7 @@ impl<A: ControllerChoice> ControllerModel<A> {
     fn sample(&mut self, dt_s: f64, values: &Values) -> Result<(Vec<f64>, Vec<f64>), String> {
         let state = self.measured_state(values)?;
         let reference = self.reference(values);
-        let supply = values.real(self.supply_voltage);
+        let supply = self.filtered_supply_v;
         let limits: Vec<f64> = self
             .motors
             .iter()
@@ -355,7 +360,15 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
             Variable::input("supply_voltage", max_voltage)
                 .unit("V")
                 .min(0.0)
-                .description("Battery voltage: limits the rotor speeds the allocation may ask for"),
+                .description("Battery voltage: its low-pass filtered value limits the rotor speeds the allocation may ask for"),
+        );
+        variables.push(
+            Variable::parameter("supply_filter_time_constant", 0.5)
+                .unit("s")
+                .min(1e-6)
+                .description(
+                    "Time constant of the first-order filter on the measured battery voltage",
+                ),
         );
         let mut all_inputs: Vec<&str> = STATE_INPUTS.iter().map(|i| i.0).collect();
         all_inputs.extend(REFERENCE_INPUTS.iter().map(|i| i.0));
@@ -408,6 +421,8 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
             motors: Vec::new(),
             configuration: None,
             sample_period_s: 1e-3,
+            supply_filter_time_constant: ctx.real("supply_filter_time_constant")?,
+            filtered_supply_v: 0.0,
             _airframe: PhantomData,
         })
     }
@@ -440,6 +455,7 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
         self.controller = Some(controller);
         self.motors = motors;
         self.configuration = Some(configuration);
+        self.filtered_supply_v = values.real(self.supply_voltage);
         self.evaluate(values)
     }
 
@@ -451,6 +467,11 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
         match self.sample(h, values) {
             Ok((speeds, voltages)) => {
                 self.sample_period_s = h;
+                // Exact discretisation of the first-order filter over the step.
+                let tau = values.real(self.supply_filter_time_constant);
+                let weight = 1.0 - (-h / tau).exp();
+                self.filtered_supply_v +=
+                    weight * (values.real(self.supply_voltage) - self.filtered_supply_v);
                 self.write(values, &speeds, &voltages);
                 StepOutcome::Ok
             }
@@ -461,6 +482,7 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
     fn serialize_state(&self, out: &mut Vec<u8>) {
         let mut writer = StateWriter::new(out);
         writer.f64(self.sample_period_s);
+        writer.f64(self.filtered_supply_v);
         match (&self.controller, &self.configuration) {
             (Some(controller), Some(configuration)) => {
                 writer.bool(true);
@@ -476,6 +498,7 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
     fn deserialize_state(&mut self, bytes: &[u8]) -> Result<(), String> {
         let mut reader = StateReader::new(bytes);
         let period = reader.f64()?;
+        let filtered_supply_v = reader.f64()?;
         let saved = if reader.bool()? {
             let configuration = Configuration {
                 preset_toml: reader.string()?,
@@ -492,6 +515,12 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
                 "the saved sample period {period} is not a positive number"
             ));
         }
+        if !filtered_supply_v.is_finite() {
+            return Err(format!(
+                "the saved supply voltage {filtered_supply_v} is not finite"
+            ));
+        }
+        self.filtered_supply_v = filtered_supply_v;
         match saved {
             Some((configuration, state)) => {
                 if self.configuration.as_ref() != Some(&configuration) || self.controller.is_none()

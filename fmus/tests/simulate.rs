@@ -409,7 +409,9 @@ fn battery_state_of_charge_falls_by_coulomb_counting() {
     for k in 0..time.len() {
         let expected = soc0 - current * time[k] / (3600.0 * capacity);
         error = error.max((soc[k] - expected).abs());
-        if k > 0 {
+        // The sag uses the mean current of the last two steps and no current flowed before
+        // the start: from the second step on it is the full R I.
+        if k > 1 {
             let v = battery.terminal_voltage(soc[k], current);
             assert!(
                 relative_difference(voltage[k], v) < 1e-12,
