@@ -101,10 +101,10 @@ fn brushed_flights_fit_on_some_report_on_others() {
             a.after.fit_percent[c]
         );
     }
-    // Layout check: the documented rotor positions move roll and pitch the way the data does;
-    // the yaw reaction torques of the documented spins (M1, M3 clockwise) have the opposite
-    // sign to the measured yaw acceleration in every flight (the firmware's mixer agrees
-    // with the data), so the analysis reverses them and the corrected preset carries that.
+    // Layout check: the preset's rotor positions move roll and pitch the way the data does, and
+    // its spins (M1, M3 counter-clockwise, set from this very check: the data README's
+    // M1, M3 clockwise gave a negative yaw gain in every flight) move yaw the way it does, so
+    // nothing is reversed.
     println!(
         "layout declared {:?} used {:?}",
         a.layout_declared, a.layout_used
@@ -115,7 +115,7 @@ fn brushed_flights_fit_on_some_report_on_others() {
     }
     let (gain, half) = a.layout_declared[2];
     assert!(
-        gain + half < 0.0 && a.spins_reversed,
+        gain - half > 0.0 && !a.spins_reversed,
         "yaw: {gain} +- {half}"
     );
     assert!(a.layout_used[2].0 - a.layout_used[2].1 > 0.0);
@@ -136,13 +136,11 @@ fn brushed_flights_fit_on_some_report_on_others() {
     corrected.build().unwrap();
     let declared = multirotor::Preset::shipped("crazyflie21-brushed").unwrap();
     for (c, d) in corrected.rotors.iter().zip(&declared.rotors) {
-        assert_ne!(
+        assert_eq!(
             c.spin, d.spin,
-            "the corrected preset carries the reversed spins"
+            "the preset's spins agree with the data: none reversed"
         );
     }
-    // The spin correction alone lowers the held-out yaw error.
-    assert!(a.after.rmse[5] < 0.95 * a.before.rmse[5]);
     // The model misses something on real data; whatever is accepted must lower the held-out
     // error summed over the channels (each divided by its noise floor).
     assert!(

@@ -76,6 +76,15 @@ fn print_summary(preset: &str, hidden: &[Effect], a: &Analysis) {
     }
 }
 
+/// Factor from per-coefficient 95 % intervals to Bonferroni-simultaneous 95 % intervals over
+/// every coefficient a test checks: z(1 - 0.05 / 2k) / z(0.975).
+fn simultaneous_widening(truths: &[(Effect, Vec<(String, f64)>)]) -> f64 {
+    use statrs::distribution::{ContinuousCDF, Normal};
+    let count = truths.iter().map(|t| t.1.len()).sum::<usize>().max(1) as f64;
+    let normal = Normal::new(0.0, 1.0).expect("standard normal");
+    normal.inverse_cdf(1.0 - 0.05 / (2.0 * count)) / normal.inverse_cdf(0.975)
+}
+
 fn assert_found(a: &Analysis, truths: &[(Effect, Vec<(String, f64)>)]) {
     let found: Vec<Effect> = a.selected.iter().map(|s| s.effect).collect();
     let wanted: Vec<Effect> = truths.iter().map(|t| t.0).collect();
@@ -93,10 +102,20 @@ fn assert_found(a: &Analysis, truths: &[(Effect, Vec<(String, f64)>)]) {
                     a.ambiguous
                 )
             });
-        for ((name, truth), (_, lo, hi)) in coefficients.iter().zip(&s.ci95) {
+        for (((name, truth), (_, lo, hi)), (_, estimate)) in
+            coefficients.iter().zip(&s.ci95).zip(&s.coefficients)
+        {
+            // The report's intervals are per coefficient; a test that checks several
+            // coefficients at once needs their simultaneous 95 % region (Bonferroni), or it
+            // fails by chance far more often than 5 % of the time.
+            let widen = simultaneous_widening(truths);
+            let (lo, hi) = (
+                estimate - widen * (estimate - lo),
+                estimate + widen * (hi - estimate),
+            );
             assert!(
-                *lo <= *truth && *truth <= *hi,
-                "{}.{name}: truth {truth} outside the 95 % interval [{lo}, {hi}]",
+                lo <= *truth && *truth <= hi,
+                "{}.{name}: truth {truth} outside the simultaneous 95 % interval [{lo}, {hi}]",
                 effect.name()
             );
         }
