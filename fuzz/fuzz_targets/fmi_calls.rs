@@ -1,0 +1,20 @@
+//! Random fmi2 call sequences against every FMU (tests/robustness/fmi_harness.rs).
+#![no_main]
+#[path = "../../tests/robustness/fmi_harness.rs"]
+mod harness;
+use std::sync::OnceLock;
+
+struct Ctx(harness::Library, Vec<harness::Model>);
+unsafe impl Sync for Ctx {}
+unsafe impl Send for Ctx {}
+static CTX: OnceLock<Ctx> = OnceLock::new();
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| {
+    let ctx = CTX.get_or_init(|| {
+        let (lib, models) =
+            harness::open_fmus().expect("run `cargo run --release -p fmu-build` first");
+        Ctx(lib, models)
+    });
+    let mut host = harness::Host::new(&ctx.0, &ctx.1);
+    host.run(data);
+});

@@ -1,0 +1,8 @@
+//! Arbitrary bytes into the master's readers (master/tests/robust/readers.rs: ssd).
+#![no_main]
+#[path = "../../master/tests/robust/readers.rs"]
+mod readers;
+libfuzzer_sys::fuzz_target!(|data: &[u8]| {
+    let dir = std::env::temp_dir().join(format!("fuzz-ssd-{}", std::process::id()));
+    readers::ssd(data, &dir);
+});
