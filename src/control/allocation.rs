@@ -131,6 +131,17 @@ impl Allocator {
 
     /// Lowers the rotor speed limits (rad/s) to what the drives can reach now; limits above
     /// the airframe's `max_speed_rad_s` (and non-finite ones) leave the rated limit.
+    /// The largest force (N) or moment the rotors give along `axis` with every rotor that
+    /// pushes that way at its present speed limit (the others at rest).
+    pub fn capacity(&self, axis: WrenchAxis) -> f64 {
+        let Some(row) = self.index_of(axis) else {
+            return 0.0;
+        };
+        (0..self.rotor_count())
+            .map(|i| (self.matrix[(row, i)] * self.upper[i]).max(0.0))
+            .sum()
+    }
+
     pub fn set_speed_limits(&mut self, limits_rad_s: &[f64]) {
         for ((upper, rated), limit) in self
             .upper

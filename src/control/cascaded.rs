@@ -288,6 +288,10 @@ impl CascadedController {
     }
 }
 
+/// Part of the lifting rotors' thrust capacity the position loop may use; the rest stays
+/// for the attitude loop.
+const THRUST_RESERVE: f64 = 0.75;
+
 impl Controller for CascadedController {
     fn update(&mut self, dt_s: f64, state: &RigidBodyState, reference: &Reference) -> Vec<f64> {
         let g = self.gains.clone();
@@ -355,9 +359,16 @@ impl Controller for CascadedController {
         let mut rotor_force = force - pusher_force * body_x - excess_forward;
         rotor_force.z = rotor_force.z.max(0.1 * mass * gravity);
 
-        // Tilt limit.
+        // Tilt limit, and altitude first: the horizontal part may only use the thrust the
+        // lifting rotors have left at their present speed limits (battery sag included) after
+        // the vertical part, with a reserve for the attitude loop. Without this a hard
+        // acceleration tilts the vehicle until it cannot hold its height.
         let horizontal = Vector3::new(rotor_force.x, rotor_force.y, 0.0);
-        let max_horizontal = rotor_force.z * g.max_tilt_rad.tan();
+        let available = THRUST_RESERVE * self.allocator.capacity(WrenchAxis::Fz);
+        let thrust_left = (available * available - rotor_force.z * rotor_force.z)
+            .max(0.0)
+            .sqrt();
+        let max_horizontal = (rotor_force.z * g.max_tilt_rad.tan()).min(thrust_left);
         let tilt_exceeded = horizontal.norm() > max_horizontal;
         let tilt_limited = tilt_exceeded || forward_limited;
         if tilt_exceeded {
