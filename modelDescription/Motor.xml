@@ -58,7 +58,7 @@
     <Category name="logStatusFatal" description="Messages with status fmi2Fatal (always reported)"/>
     <Category name="logCalls" description="Every FMI function call with its arguments"/>
     <Category name="logAll" description="Enables all categories"/>
-    <Category name="logModel" description="Model events"/>
+    <Category name="logModel" description="Model events: clamped voltage"/>
   </LogCategories>
   <DefaultExperiment startTime="0" stopTime="1" stepSize="0.001"/>
   <ModelVariables>

@@ -11,8 +11,8 @@
 
 use crate::resources;
 use fmi_export::{
-    Capabilities, DefaultExperiment, FmuModel, InstantiateContext, IntRef, LogCategory, Logger,
-    ModelInfo, RealRef, StateReader, StateWriter, StepOutcome, StrRef, Values, Variable,
+    FmuModel, InstantiateContext, IntRef, Logger, ModelInfo, RealRef, StateReader, StateWriter,
+    StepOutcome, StrRef, Values, Variable,
 };
 use multirotor::battery::Battery as BatteryModel;
 use multirotor::Preset;
@@ -72,25 +72,7 @@ impl Battery {
 
 impl FmuModel for Battery {
     fn info() -> ModelInfo {
-        let mut info = ModelInfo::new("Battery", "Battery");
-        info.description = "LiPo battery: open-circuit voltage from state of charge, internal resistance, capacity; sums up to six motor currents".into();
-        info.author = "multirotor-fmu developers".into();
-        info.version = env!("CARGO_PKG_VERSION").into();
-        info.license = Some("MIT OR Apache-2.0".into());
-        info.capabilities = Capabilities {
-            can_handle_variable_communication_step_size: true,
-            can_get_and_set_fmu_state: true,
-            can_serialize_fmu_state: true,
-            ..Capabilities::default()
-        };
-        info.log_categories = vec![LogCategory::new("logModel", "Model events: battery empty")];
-        info.default_experiment = Some(DefaultExperiment {
-            start_time: Some(0.0),
-            stop_time: Some(60.0),
-            step_size: Some(1e-3),
-            ..Default::default()
-        });
-        info
+        crate::info::model_info("Battery", "LiPo battery: open-circuit voltage from state of charge, internal resistance, capacity; sums up to six motor currents", "Model events: battery empty", 60.0)
     }
 
     fn variables() -> Result<Vec<Variable>, String> {

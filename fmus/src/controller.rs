@@ -15,8 +15,8 @@
 use crate::plant::{AirframeChoice, QuadrotorAirframe, SixMotorAirframe};
 use crate::resources;
 use fmi_export::{
-    Capabilities, DefaultExperiment, FmuModel, InstantiateContext, LogCategory, Logger, ModelInfo,
-    RealRef, StateReader, StateWriter, StepOutcome, StrRef, Values, Variable,
+    FmuModel, InstantiateContext, Logger, ModelInfo, RealRef, StateReader, StateWriter,
+    StepOutcome, StrRef, Values, Variable,
 };
 use multirotor::control::{
     speeds_to_voltages, CascadedController, CascadedGains, Controller, Reference,
@@ -297,28 +297,10 @@ impl<A: ControllerChoice> ControllerModel<A> {
 
 impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
     fn info() -> ModelInfo {
-        let mut info = ModelInfo::new(A::CONTROLLER_IDENTIFIER, A::CONTROLLER_IDENTIFIER);
-        info.description = format!(
+        crate::info::model_info(A::CONTROLLER_IDENTIFIER, format!(
             "Flight controller for the {} plant: the thesis's PD law (law = \"thesis\") or the cascaded position controller (law = \"cascaded\"), allocation through the airframe's E_B pseudo-inverse; outputs motor voltages and rotor speed references",
             A::MODEL_IDENTIFIER
-        );
-        info.author = "multirotor-fmu developers".into();
-        info.version = env!("CARGO_PKG_VERSION").into();
-        info.license = Some("MIT OR Apache-2.0".into());
-        info.capabilities = Capabilities {
-            can_handle_variable_communication_step_size: true,
-            can_get_and_set_fmu_state: true,
-            can_serialize_fmu_state: true,
-            ..Capabilities::default()
-        };
-        info.log_categories = vec![LogCategory::new("logModel", "Model events")];
-        info.default_experiment = Some(DefaultExperiment {
-            start_time: Some(0.0),
-            stop_time: Some(10.0),
-            step_size: Some(1e-3),
-            ..Default::default()
-        });
-        info
+        ), "Model events", 10.0)
     }
 
     fn variables() -> Result<Vec<Variable>, String> {

@@ -4,6 +4,7 @@
 
 pub mod battery;
 pub mod controller;
+pub mod info;
 pub mod motor;
 pub mod parameters;
 pub mod plant;

@@ -8,8 +8,8 @@
 
 use crate::resources;
 use fmi_export::{
-    Capabilities, DefaultExperiment, FmuModel, InstantiateContext, LogCategory, Logger, ModelInfo,
-    RealRef, StateReader, StateWriter, StepOutcome, StrRef, Values, Variable,
+    FmuModel, InstantiateContext, Logger, ModelInfo, RealRef, StateReader, StateWriter,
+    StepOutcome, StrRef, Values, Variable,
 };
 use multirotor::motor::{DcMotor, MotorParameters, MotorState, PropellerLoad};
 use multirotor::Preset;
@@ -207,25 +207,7 @@ impl Motor {
 
 impl FmuModel for Motor {
     fn info() -> ModelInfo {
-        let mut info = ModelInfo::new("Motor", "Motor");
-        info.description = "DC motor with gearbox and propeller (thesis 2-47..2-66): voltage in; rotor speed, current, shaft torque, thrust and electrical power out; optional inductance; terminal voltage clamped to the supply".into();
-        info.author = "multirotor-fmu developers".into();
-        info.version = env!("CARGO_PKG_VERSION").into();
-        info.license = Some("MIT OR Apache-2.0".into());
-        info.capabilities = Capabilities {
-            can_handle_variable_communication_step_size: true,
-            can_get_and_set_fmu_state: true,
-            can_serialize_fmu_state: true,
-            ..Capabilities::default()
-        };
-        info.log_categories = vec![LogCategory::new("logModel", "Model events")];
-        info.default_experiment = Some(DefaultExperiment {
-            start_time: Some(0.0),
-            stop_time: Some(1.0),
-            step_size: Some(1e-3),
-            ..Default::default()
-        });
-        info
+        crate::info::model_info("Motor", "DC motor with gearbox and propeller (thesis 2-47..2-66): voltage in; rotor speed, current, shaft torque, thrust and electrical power out; optional inductance; terminal voltage clamped to the supply", "Model events: clamped voltage", 1.0)
     }
 
     fn variables() -> Result<Vec<Variable>, String> {

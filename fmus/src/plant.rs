@@ -11,8 +11,8 @@
 use crate::parameters::{plant_bindings, Accessor, Binding};
 use crate::resources;
 use fmi_export::{
-    BoolRef, Capabilities, DefaultExperiment, FmuModel, InstantiateContext, IntRef, LogCategory,
-    Logger, ModelInfo, RealRef, StateReader, StateWriter, StepOutcome, StrRef, Values, Variable,
+    BoolRef, FmuModel, InstantiateContext, IntRef, Logger, ModelInfo, RealRef, StateReader,
+    StateWriter, StepOutcome, StrRef, Values, Variable,
 };
 use multirotor::dynamics::{Multirotor, PlantInputs, RigidBodyState, DEFAULT_MAX_STEP_S};
 use multirotor::{imu, Preset};
@@ -433,28 +433,12 @@ fn handles(
 
 impl<A: AirframeChoice> FmuModel for Plant<A> {
     fn info() -> ModelInfo {
-        let mut info = ModelInfo::new(A::MODEL_IDENTIFIER, A::MODEL_IDENTIFIER);
-        info.description = A::DESCRIPTION.to_string();
-        info.author = "multirotor-fmu developers".to_string();
-        info.version = env!("CARGO_PKG_VERSION").to_string();
-        info.license = Some("MIT OR Apache-2.0".to_string());
-        info.capabilities = Capabilities {
-            can_handle_variable_communication_step_size: true,
-            can_get_and_set_fmu_state: true,
-            can_serialize_fmu_state: true,
-            ..Capabilities::default()
-        };
-        info.log_categories = vec![LogCategory::new(
-            "logModel",
+        crate::info::model_info(
+            A::MODEL_IDENTIFIER,
+            A::DESCRIPTION,
             "Model events: preset loaded, lift-off, touchdown, clamped inputs",
-        )];
-        info.default_experiment = Some(DefaultExperiment {
-            start_time: Some(0.0),
-            stop_time: Some(10.0),
-            step_size: Some(1e-3),
-            ..Default::default()
-        });
-        info
+            10.0,
+        )
     }
 
     fn variables() -> Result<Vec<Variable>, String> {

@@ -7,8 +7,8 @@
 //! (no direct feedthrough), so they never close an algebraic loop with the controller.
 
 use fmi_export::{
-    Capabilities, DefaultExperiment, FmuModel, InstantiateContext, IntRef, LogCategory, Logger,
-    ModelInfo, RealRef, StateReader, StateWriter, StepOutcome, Values, Variable,
+    FmuModel, InstantiateContext, IntRef, Logger, ModelInfo, RealRef, StateReader, StateWriter,
+    StepOutcome, Values, Variable,
 };
 
 /// The six reference outputs, in this order, for every generator.
@@ -22,25 +22,7 @@ pub const REFERENCE_NAMES: [(&str, &str); 6] = [
 ];
 
 fn generator_info(identifier: &str, description: &str) -> ModelInfo {
-    let mut info = ModelInfo::new(identifier, identifier);
-    info.description = description.to_string();
-    info.author = "multirotor-fmu developers".into();
-    info.version = env!("CARGO_PKG_VERSION").into();
-    info.license = Some("MIT OR Apache-2.0".into());
-    info.capabilities = Capabilities {
-        can_handle_variable_communication_step_size: true,
-        can_get_and_set_fmu_state: true,
-        can_serialize_fmu_state: true,
-        ..Capabilities::default()
-    };
-    info.log_categories = vec![LogCategory::new("logModel", "Model events: phase changes")];
-    info.default_experiment = Some(DefaultExperiment {
-        start_time: Some(0.0),
-        stop_time: Some(10.0),
-        step_size: Some(1e-3),
-        ..Default::default()
-    });
-    info
+    crate::info::model_info(identifier, description, "Model events: phase changes", 10.0)
 }
 
 fn reference_outputs(variables: &mut Vec<Variable>) {
