@@ -67,15 +67,15 @@
       <Real unit="m/s2" min="0" start="3"/>
     </ScalarVariable>
     <!-- Index 8 -->
-    <ScalarVariable name="x" valueReference="5" description="Position x, world" causality="input" variability="continuous">
+    <ScalarVariable name="x" valueReference="5" description="Position x, world frame" causality="input" variability="continuous">
       <Real unit="m" start="0"/>
     </ScalarVariable>
     <!-- Index 9 -->
-    <ScalarVariable name="y" valueReference="6" description="Position y, world" causality="input" variability="continuous">
+    <ScalarVariable name="y" valueReference="6" description="Position y, world frame" causality="input" variability="continuous">
       <Real unit="m" start="0"/>
     </ScalarVariable>
     <!-- Index 10 -->
-    <ScalarVariable name="z" valueReference="7" description="Height, world" causality="input" variability="continuous">
+    <ScalarVariable name="z" valueReference="7" description="Height above the floor, world frame (z up); never negative" causality="input" variability="continuous">
       <Real unit="m" start="0"/>
     </ScalarVariable>
     <!-- Index 11 -->
@@ -95,15 +95,15 @@
       <Real unit="1" start="0"/>
     </ScalarVariable>
     <!-- Index 15 -->
-    <ScalarVariable name="vx" valueReference="12" description="Velocity x, world" causality="input" variability="continuous">
+    <ScalarVariable name="vx" valueReference="12" description="Velocity x, world frame" causality="input" variability="continuous">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
     <!-- Index 16 -->
-    <ScalarVariable name="vy" valueReference="13" description="Velocity y, world" causality="input" variability="continuous">
+    <ScalarVariable name="vy" valueReference="13" description="Velocity y, world frame" causality="input" variability="continuous">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
     <!-- Index 17 -->
-    <ScalarVariable name="vz" valueReference="14" description="Velocity z, world" causality="input" variability="continuous">
+    <ScalarVariable name="vz" valueReference="14" description="Velocity z, world frame" causality="input" variability="continuous">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
     <!-- Index 18 -->

@@ -46,26 +46,21 @@ impl ControllerChoice for SixMotorAirframe {
     const SIX_MOTOR_LAW: bool = true;
 }
 
-/// Measured-state inputs: (name, unit, description).
-const STATE_INPUTS: [(&str, &str, &str); 13] = [
-    ("x", "m", "Position x, world"),
-    ("y", "m", "Position y, world"),
-    ("z", "m", "Height, world"),
-    (
-        "qw",
-        "1",
-        "Attitude quaternion, scalar part (body to world)",
-    ),
-    ("qx", "1", "Attitude quaternion, x"),
-    ("qy", "1", "Attitude quaternion, y"),
-    ("qz", "1", "Attitude quaternion, z"),
-    ("vx", "m/s", "Velocity x, world"),
-    ("vy", "m/s", "Velocity y, world"),
-    ("vz", "m/s", "Velocity z, world"),
-    ("p", "rad/s", "Angular rate about body x"),
-    ("q", "rad/s", "Angular rate about body y"),
-    ("r", "rad/s", "Angular rate about body z"),
+/// The plant outputs the laws read, in this order; connected by name, so their units and
+/// descriptions are the plant's own ([`crate::plant::STATE_OUTPUTS`]).
+const STATE_INPUT_NAMES: [&str; 13] = [
+    "x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "p", "q", "r",
 ];
+
+/// `(name, unit, description)` of the measured-state inputs.
+fn state_inputs() -> impl Iterator<Item = (&'static str, &'static str, &'static str)> {
+    STATE_INPUT_NAMES.iter().map(|name| {
+        *crate::plant::STATE_OUTPUTS
+            .iter()
+            .find(|(output, _, _)| output == name)
+            .expect("every controller input is a plant output")
+    })
+}
 
 const REFERENCE_INPUTS: [(&str, &str, &str); 6] = [
     (
@@ -322,7 +317,7 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
                     .description(description),
             );
         }
-        for (name, unit, description) in STATE_INPUTS {
+        for (name, unit, description) in state_inputs() {
             let start = if name == "qw" { 1.0 } else { 0.0 };
             variables.push(
                 Variable::input(name, start)
@@ -352,7 +347,7 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
                     "Time constant of the first-order filter on the measured battery voltage",
                 ),
         );
-        let mut all_inputs: Vec<&str> = STATE_INPUTS.iter().map(|i| i.0).collect();
+        let mut all_inputs: Vec<&str> = STATE_INPUT_NAMES.to_vec();
         all_inputs.extend(REFERENCE_INPUTS.iter().map(|i| i.0));
         all_inputs.push("supply_voltage");
         for i in 1..=A::ROTOR_COUNT {
@@ -385,7 +380,7 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
             preset: ctx.str("preset")?,
             law: ctx.str("law")?,
             cascaded_fields: reals(CASCADED_FIELDS.iter().map(|f| f.0.to_string()).collect())?,
-            state_inputs: reals(STATE_INPUTS.iter().map(|f| f.0.to_string()).collect())?,
+            state_inputs: reals(STATE_INPUT_NAMES.iter().map(|n| n.to_string()).collect())?,
             reference_inputs: reals(REFERENCE_INPUTS.iter().map(|f| f.0.to_string()).collect())?,
             supply_voltage: ctx.real("supply_voltage")?,
             voltages: reals(

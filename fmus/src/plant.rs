@@ -44,7 +44,7 @@ impl AirframeChoice for SixMotorAirframe {
 }
 
 /// The names of the rigid-body outputs with their unit and description, in output order.
-const STATE_OUTPUTS: [(&str, &str, &str); 19] = [
+pub(crate) const STATE_OUTPUTS: [(&str, &str, &str); 19] = [
     ("x", "m", "Position x, world frame"),
     ("y", "m", "Position y, world frame"),
     (
