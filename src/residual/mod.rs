@@ -527,6 +527,11 @@ type CachedColumn = ([f64; model::PARAMETER_COUNT], Vec<f64>);
 ///   second) on the fitting rows; the search's best column is kept, and the held-out one is
 ///   computed only when asked. Once selected its column is the derivative at the fitted
 ///   value, like every other.
+/// Regressor columns as a `rows x columns` matrix.
+fn to_matrix(cols: &[Vec<f64>], rows: usize) -> DMatrix<f64> {
+    DMatrix::from_fn(rows, cols.len(), |i, j| cols[j][i])
+}
+
 struct Linearisation<'a> {
     fit: &'a Prepared,
     heldout: &'a Prepared,
@@ -671,6 +676,32 @@ impl<'a> Linearisation<'a> {
     /// Fitting residual, held-out residual (empty unless `with_heldout`), fitting and
     /// held-out columns (in the order of `coefficients`), and the lag search's time constant.
     #[allow(clippy::type_complexity)]
+    /// Gauss-Newton refinement of the chosen coefficients through the full model: each
+    /// iteration re-linearises at `theta`, fits the increment by robust (re-weighted) least
+    /// squares and keeps the motor-lag time constant non-negative.
+    fn refine(
+        &mut self,
+        theta: &mut [f64; model::PARAMETER_COUNT],
+        coefficients: &[(Effect, usize)],
+        lag_selected: bool,
+        iterations: usize,
+    ) {
+        let lag_index = Effect::MotorLag.range().start;
+        for _ in 0..iterations.max(1) {
+            let (y_f, _, cf, _, _) = self.build(theta, coefficients, lag_selected, false);
+            let mut design = Design::new(to_matrix(&cf, y_f.len()), DVector::from_vec(y_f));
+            design.reweight(&[], &DVector::zeros(0));
+            let all: Vec<usize> = (0..cf.len()).collect();
+            let first = design.fit(&all);
+            design.reweight(&all, &first.theta);
+            let increment = design.fit(&all);
+            for (j, (_, index)) in coefficients.iter().enumerate() {
+                theta[*index] += increment.theta[j];
+            }
+            theta[lag_index] = theta[lag_index].max(0.0);
+        }
+    }
+
     fn build(
         &mut self,
         theta: &[f64; model::PARAMETER_COUNT],
@@ -910,8 +941,6 @@ pub fn analyse(
     }
     // Residual and regressor columns at a parameter vector (see [`Linearisation`]).
     let mut lin = Linearisation::new(&fit, &heldout, &base, floor, options);
-    let to_matrix =
-        |cols: &[Vec<f64>], rows: usize| DMatrix::from_fn(rows, cols.len(), |i, j| cols[j][i]);
     let (y_fit, y_heldout, fit_columns, _, _) =
         lin.build(&zero, &candidate_coefficients, false, true);
     phase("first linearisation");
@@ -1116,19 +1145,12 @@ pub fn analyse(
         if best == Effect::MotorLag {
             theta[lag_index] = lag_tau;
         }
-        for _ in 0..options.gauss_newton_iterations.max(1) {
-            let (y_f, _, cf, _, _) = lin.build(&theta, &coefficients, lag_selected, false);
-            let mut design = Design::new(to_matrix(&cf, y_f.len()), DVector::from_vec(y_f));
-            design.reweight(&[], &DVector::zeros(0));
-            let all: Vec<usize> = (0..cf.len()).collect();
-            let first = design.fit(&all);
-            design.reweight(&all, &first.theta);
-            let increment = design.fit(&all);
-            for (j, (_, index)) in coefficients.iter().enumerate() {
-                theta[*index] += increment.theta[j];
-            }
-            theta[lag_index] = theta[lag_index].max(0.0);
-        }
+        lin.refine(
+            &mut theta,
+            &coefficients,
+            lag_selected,
+            options.gauss_newton_iterations,
+        );
         (design_fit, design_heldout, lag_tau, robust_downweighted) =
             designs(&mut lin, &theta, lag_selected);
         let _ = lag_tau;
@@ -1203,19 +1225,12 @@ pub fn analyse(
             chosen.iter().map(|&c| kept_coefficients[c]).collect();
         let lag_selected = selected_effects.contains(&Effect::MotorLag);
         if !coefficients.is_empty() {
-            for _ in 0..options.gauss_newton_iterations.max(1) {
-                let (y_f, _, cf, _, _) = lin.build(&theta, &coefficients, lag_selected, false);
-                let mut design = Design::new(to_matrix(&cf, y_f.len()), DVector::from_vec(y_f));
-                design.reweight(&[], &DVector::zeros(0));
-                let all: Vec<usize> = (0..cf.len()).collect();
-                let first = design.fit(&all);
-                design.reweight(&all, &first.theta);
-                let increment = design.fit(&all);
-                for (j, (_, index)) in coefficients.iter().enumerate() {
-                    theta[*index] += increment.theta[j];
-                }
-                theta[lag_index] = theta[lag_index].max(0.0);
-            }
+            lin.refine(
+                &mut theta,
+                &coefficients,
+                lag_selected,
+                options.gauss_newton_iterations,
+            );
         }
         (design_fit, design_heldout, _, robust_downweighted) =
             designs(&mut lin, &theta, lag_selected);
