@@ -150,21 +150,36 @@ fn crazyflie_brushed_preset_matches_thrust_stand_fit() {
     );
     assert!(motor.fit.residual_rms < 0.15);
 
-    let p = preset("crazyflie21-brushed");
-    assert_stored(&p, "propeller.thrust_coefficient_n_s2", b);
-    assert_stored(&p, "propeller.drag_torque_coefficient_n_m_s2", d);
+    assert_crazyflie_preset(
+        "crazyflie21-brushed",
+        b,
+        d,
+        motor.back_emf_constant_v_s_rad,
+        motor.resistance_ohm,
+        BRUSHED_MASS_KG,
+    );
+}
+
+/// The shipped Crazyflie preset stores the fitted numbers (K_M = K_E in SI) and the mass.
+fn assert_crazyflie_preset(
+    name: &str,
+    thrust_coefficient: f64,
+    drag_torque_coefficient: f64,
+    back_emf_constant: f64,
+    resistance: f64,
+    mass_kg: f64,
+) {
+    let p = preset(name);
+    assert_stored(&p, "propeller.thrust_coefficient_n_s2", thrust_coefficient);
     assert_stored(
         &p,
-        "motor.back_emf_constant_v_s_rad",
-        motor.back_emf_constant_v_s_rad,
+        "propeller.drag_torque_coefficient_n_m_s2",
+        drag_torque_coefficient,
     );
-    assert_stored(
-        &p,
-        "motor.torque_constant_n_m_a",
-        motor.back_emf_constant_v_s_rad,
-    );
-    assert_stored(&p, "motor.resistance_ohm", motor.resistance_ohm);
-    assert_eq!(number(&p, "body.mass_kg"), BRUSHED_MASS_KG);
+    assert_stored(&p, "motor.back_emf_constant_v_s_rad", back_emf_constant);
+    assert_stored(&p, "motor.torque_constant_n_m_a", back_emf_constant);
+    assert_stored(&p, "motor.resistance_ohm", resistance);
+    assert_eq!(number(&p, "body.mass_kg"), mass_kg);
 }
 
 #[test]
@@ -211,21 +226,14 @@ fn crazyflie_brushless_preset_matches_flight_and_stand_fits() {
     );
     assert!(motor.fit.residual_rms < 0.15);
 
-    let p = preset("crazyflie21-brushless");
-    assert_stored(&p, "propeller.thrust_coefficient_n_s2", b);
-    assert_stored(&p, "propeller.drag_torque_coefficient_n_m_s2", d);
-    assert_stored(
-        &p,
-        "motor.back_emf_constant_v_s_rad",
+    assert_crazyflie_preset(
+        "crazyflie21-brushless",
+        b,
+        d,
         motor.back_emf_constant_v_s_rad,
+        motor.resistance_ohm,
+        BRUSHLESS_MASS_KG,
     );
-    assert_stored(
-        &p,
-        "motor.torque_constant_n_m_a",
-        motor.back_emf_constant_v_s_rad,
-    );
-    assert_stored(&p, "motor.resistance_ohm", motor.resistance_ohm);
-    assert_eq!(number(&p, "body.mass_kg"), BRUSHLESS_MASS_KG);
 }
 
 #[test]
