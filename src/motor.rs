@@ -142,7 +142,9 @@ impl DcMotor {
         commanded_v.clamp(0.0, limit)
     }
 
-    fn algebraic_current(&self, voltage_v: f64, rotor_speed_rad_s: f64) -> f64 {
+    /// Current with `L = 0` at a terminal voltage and rotor speed (A): `(v - K_E N w) / R`,
+    /// never negative (the driver's diode).
+    pub fn algebraic_current(&self, voltage_v: f64, rotor_speed_rad_s: f64) -> f64 {
         let p = &self.parameters;
         // The unidirectional driver's diode: no current back into the battery.
         ((voltage_v - p.back_emf_constant_v_s_rad * p.gear_ratio * rotor_speed_rad_s)

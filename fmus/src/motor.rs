@@ -365,12 +365,7 @@ impl FmuModel for Motor {
             current_a: if motor.parameters.inductance_h > 0.0 {
                 0.0
             } else {
-                ((voltage
-                    - motor.parameters.back_emf_constant_v_s_rad
-                        * motor.parameters.gear_ratio
-                        * start)
-                    / motor.parameters.resistance_ohm)
-                    .max(0.0)
+                motor.algebraic_current(voltage, start)
             },
         };
         self.motor = Some(motor);
