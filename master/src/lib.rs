@@ -9,6 +9,10 @@
 //!   [`System::values`] read the outputs at the current point, [`System::get`]/[`System::set`]
 //!   any variable; [`run_to_csv`] runs to the stop time writing a CSV that
 //!   `fmpy.util.read_csv` reads.
+//! - [`supervise::run_to_csv`] does the same in a child process, so that an FMU that aborts,
+//!   segfaults or hangs is reported by name instead of ending the host; it forks, so it is
+//!   for single-threaded programs such as the `cosim` command line (it refuses otherwise, see
+//!   [`supervise`]).
 //!
 //! The algorithm (evaluation order, initialization, how it compares with libcosim and fmpy)
 //! is documented in [`system`].
@@ -25,6 +29,7 @@ pub mod report;
 pub mod results;
 pub mod shipped;
 pub mod ssp;
+pub mod supervise;
 pub mod system;
 
 pub use archive::Limits;

@@ -1,5 +1,9 @@
 //! `cosim run SYSTEM.ssd|.ssp [--step S] [--stop T] [--out results.csv] [--log-fmi-calls]
-//! [--param comp.var=value ...]`
+//! [--param comp.var=value ...] [--timeout SECONDS | --in-process]`
+//!
+//! `cosim run` forks its simulation process here, right after parsing the arguments: the
+//! process is single-threaded then (nothing has started a thread or loaded an FMU), which is
+//! what makes fork without exec safe (see `cosim::supervise`).
 
 #![allow(clippy::result_large_err)]
 
@@ -21,6 +25,12 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run a system with a fixed communication step and write the outputs to CSV.
+    ///
+    /// The simulation runs in a child process that the command supervises: an FMU that
+    /// aborts, segfaults or calls exit() (or, with --timeout, hangs) is reported by instance,
+    /// file, fmi2 function, time and signal, the rows before it stay in the CSV, marked partial
+    /// in <CSV>.error.txt, and the exit status is 1. --in-process runs it in this process
+    /// instead (for gdb): a crashing FMU then ends cosim by its signal.
     Run {
         /// The system: an SSP 1.0 .ssd file or .ssp archive.
         system: PathBuf,
@@ -45,6 +55,14 @@ enum Command {
         /// Where FMUs are unpacked [default: the system's temporary folder].
         #[arg(long)]
         workdir: Option<PathBuf>,
+        /// Wall-clock limit (s) for the whole run: the simulation process is killed after it
+        /// and the FMU call it was in is named; the rows so far are kept, marked partial.
+        #[arg(long, value_name = "SECONDS", conflicts_with = "in_process")]
+        timeout: Option<f64>,
+        /// Run the FMUs in this process, unsupervised (for debuggers; an FMU that aborts or
+        /// segfaults then ends cosim by its signal, the CSV marked partial).
+        #[arg(long)]
+        in_process: bool,
     },
     /// The thesis's step tests and mission for both vehicles through the master, the (3-1)
     /// forward-thrust sweep: CSVs, missions.json, step-tests.json, plots, report.txt.
@@ -140,6 +158,8 @@ fn main() -> ExitCode {
             log_fmi_calls,
             params,
             workdir,
+            timeout,
+            in_process,
         } => {
             let mut parsed = Vec::new();
             for p in params {
@@ -151,6 +171,16 @@ fn main() -> ExitCode {
                     }
                 }
             }
+            let timeout = match timeout {
+                None => None,
+                Some(s) => match std::time::Duration::try_from_secs_f64(s) {
+                    Ok(d) if s > 0.0 => Some(d),
+                    _ => {
+                        eprintln!("cosim: --timeout {s}: expected a positive number of seconds");
+                        return ExitCode::from(2);
+                    }
+                },
+            };
             let options = cosim::Options {
                 step,
                 start,
@@ -160,7 +190,13 @@ fn main() -> ExitCode {
                 workdir,
                 ..Default::default()
             };
-            match cosim::run_to_csv(&system, &options, &out, true) {
+            let run = if in_process {
+                cosim::run_to_csv(&system, &options, &out, true)
+            } else {
+                let supervision = cosim::supervise::Supervision { timeout };
+                cosim::supervise::run_to_csv(&system, &options, &out, true, &supervision)
+            };
+            match run {
                 Ok(summary) => match summary.error {
                     None => {
                         eprintln!(

@@ -59,6 +59,7 @@ use crate::error::{Error, Result};
 use crate::fmu::{Fmu, VarType, Variable};
 use crate::fmulog;
 use crate::ssp::{self, SystemDescription, Value};
+use crate::supervise::{self, Call};
 use fmi::fmi2::instance::{CoSimulation, Common, InstanceCS};
 use fmi::fmi2::schema::Causality;
 use fmi::fmi2::{Fmi2Error, Fmi2Res};
@@ -268,10 +269,18 @@ impl System {
         workdir: tempfile::TempDir,
     ) -> Result<System> {
         fmulog::install(options.log_fmi_calls);
+        supervise::components(
+            desc.components
+                .iter()
+                .map(|c| (c.name.as_str(), c.source.as_path())),
+        );
         let mut components = Vec::new();
-        for c in &desc.components {
+        for (ci, c) in desc.components.iter().enumerate() {
+            supervise::enter(ci, Call::Load, f64::NAN, f64::NAN);
             let fmu = Fmu::load(&c.source, workdir.path(), &options.limits)
-                .map_err(|e| e.or_instance(&c.name))?;
+                .map_err(|e| e.or_instance(&c.name));
+            supervise::leave();
+            let fmu = fmu?;
             components.push(Component {
                 name: c.name.clone(),
                 instance: None,
@@ -491,6 +500,8 @@ impl System {
         variable: Option<&str>,
         r: std::result::Result<Fmi2Res, Fmi2Error>,
     ) -> Result<()> {
+        // Every fmi2 call but the batched ones is checked right after it returns.
+        supervise::leave();
         let status = fmi_status(r);
         self.log(ci, &call, status.unwrap_or_else(|e| e));
         match status {
@@ -507,6 +518,12 @@ impl System {
                 Err(e)
             }
         }
+    }
+
+    /// The breadcrumb of a supervised run (see [`crate::supervise`]): component `ci` is about
+    /// to be called with `call` at the current time.
+    fn crumb(&self, ci: usize, call: Call) {
+        supervise::enter(ci, call, self.time(), f64::NAN);
     }
 
     fn instance(&mut self, ci: usize) -> &mut InstanceCS {
@@ -528,18 +545,27 @@ impl System {
             .variable(&var.name)
         };
         let r = match (var.ty, value) {
-            (VarType::Real, Value::Real(v)) => self.instance(ci).set_real(&vr, &[*v]),
-            (VarType::Real, Value::Integer(v)) => self.instance(ci).set_real(&vr, &[*v as f64]),
+            (VarType::Real, Value::Real(v)) => {
+                self.crumb(ci, Call::SetReal);
+                self.instance(ci).set_real(&vr, &[*v])
+            }
+            (VarType::Real, Value::Integer(v)) => {
+                self.crumb(ci, Call::SetReal);
+                self.instance(ci).set_real(&vr, &[*v as f64])
+            }
             (VarType::Integer | VarType::Enumeration, Value::Integer(v)) => {
                 let v = i32::try_from(*v).map_err(|_| mismatch(&format!("{v} (out of range)")))?;
+                self.crumb(ci, Call::SetInteger);
                 self.instance(ci).set_integer(&vr, &[v])
             }
             (VarType::Boolean, Value::Boolean(v)) => {
+                self.crumb(ci, Call::SetBoolean);
                 self.instance(ci).set_boolean(&vr, &[*v as i32])
             }
             (VarType::String, Value::String(s)) => {
                 let c = std::ffi::CString::new(s.as_str())
                     .map_err(|_| mismatch("a string with a NUL byte"))?;
+                self.crumb(ci, Call::SetString);
                 self.instance(ci).set_string(&vr, &[c]).map(|_| Fmi2Res::OK)
             }
             (_, other) => return Err(mismatch(&format!("{other:?}"))),
@@ -557,16 +583,19 @@ impl System {
         let (r, value) = match var.ty {
             VarType::Real => {
                 let mut v = [0.0];
+                self.crumb(ci, Call::GetReal);
                 let r = self.instance(ci).get_real(&vr, &mut v);
                 (r, Scalar::Real(v[0]))
             }
             VarType::Integer | VarType::Enumeration => {
                 let mut v = [0];
+                self.crumb(ci, Call::GetInteger);
                 let r = self.instance(ci).get_integer(&vr, &mut v);
                 (r, Scalar::Integer(v[0]))
             }
             VarType::Boolean => {
                 let mut v = [0];
+                self.crumb(ci, Call::GetBoolean);
                 let r = self.instance(ci).get_boolean(&vr, &mut v);
                 (r, Scalar::Boolean(v[0] != 0))
             }
@@ -602,6 +631,14 @@ impl System {
 
     fn set_scalar(&mut self, ci: usize, var: &Variable, value: Scalar) -> Result<()> {
         let vr = [var.value_reference];
+        self.crumb(
+            ci,
+            match value {
+                Scalar::Real(_) => Call::SetReal,
+                Scalar::Integer(_) => Call::SetInteger,
+                Scalar::Boolean(_) => Call::SetBoolean,
+            },
+        );
         let r = match value {
             Scalar::Real(v) => self.instance(ci).set_real(&vr, &[v]),
             Scalar::Integer(v) => self.instance(ci).set_integer(&vr, &[v]),
@@ -650,7 +687,22 @@ impl System {
     /// One batched call; false when it failed (or read a non-finite Real) and must be
     /// replayed one variable at a time for the error.
     fn run_batch(&mut self, b: &Batch) -> bool {
+        let call = match (b.get, b.kind) {
+            (true, Kind::Real) => Call::GetReal,
+            (true, Kind::Integer) => Call::GetInteger,
+            (true, Kind::Boolean) => Call::GetBoolean,
+            (false, Kind::Real) => Call::SetReal,
+            (false, Kind::Integer) => Call::SetInteger,
+            (false, Kind::Boolean) => Call::SetBoolean,
+        };
+        let ok = self.run_batch_inner(b, call);
+        supervise::leave();
+        ok
+    }
+
+    fn run_batch_inner(&mut self, b: &Batch, call: Call) -> bool {
         let n = b.slots.len();
+        supervise::enter(b.comp, call, self.time(), f64::NAN);
         let inst = self.components[b.comp]
             .instance
             .as_mut()
@@ -762,23 +814,27 @@ impl System {
         let (start, stop) = (self.start, self.stop);
         for ci in 0..self.components.len() {
             let name = self.components[ci].name.clone();
+            self.crumb(ci, Call::Instantiate);
             let inst = self.components[ci]
                 .fmu
                 .import
-                .instantiate_cs(&name, false, self.log_calls)
-                .map_err(|e| {
-                    let mut err = Error::new(format!("fmi2Instantiate failed: {e}"))
-                        .instance(&name)
-                        .at(start);
-                    err.fmu_log = fmulog::take(&name);
-                    err
-                })?;
+                .instantiate_cs(&name, false, self.log_calls);
+            supervise::leave();
+            let inst = inst.map_err(|e| {
+                let mut err = Error::new(format!("fmi2Instantiate failed: {e}"))
+                    .instance(&name)
+                    .at(start);
+                err.fmu_log = fmulog::take(&name);
+                err
+            })?;
             self.log(ci, || "fmi2Instantiate".into(), "OK");
             self.components[ci].instance = Some(inst);
             if self.log_calls {
+                self.crumb(ci, Call::SetDebugLogging);
                 let r = Common::set_debug_logging(self.instance(ci), true, &[]);
                 self.check(ci, || "fmi2SetDebugLogging(on)".into(), None, r)?;
             }
+            self.crumb(ci, Call::SetupExperiment);
             let r = Common::setup_experiment(self.instance(ci), None, start, Some(stop));
             self.check(
                 ci,
@@ -825,11 +881,13 @@ impl System {
                 .map_err(|e| e.or_instance(&p.component).or_at(start))?;
         }
         for ci in 0..self.components.len() {
+            self.crumb(ci, Call::EnterInitializationMode);
             let r = Common::enter_initialization_mode(self.instance(ci));
             self.check(ci, || "fmi2EnterInitializationMode".into(), None, r)?;
         }
         self.propagate()?;
         for ci in 0..self.components.len() {
+            self.crumb(ci, Call::ExitInitializationMode);
             let r = Common::exit_initialization_mode(self.instance(ci));
             self.check(ci, || "fmi2ExitInitializationMode".into(), None, r)?;
         }
@@ -993,6 +1051,7 @@ impl System {
             self.step
         };
         for ci in 0..self.components.len() {
+            supervise::enter(ci, Call::DoStep, t, h);
             let r = self.instance(ci).do_step(t, h, true);
             self.check(ci, || format!("fmi2DoStep(t={t}, h={h})"), None, r)?;
         }
@@ -1003,6 +1062,7 @@ impl System {
     /// Runs to the stop time, calling `sample` at every communication point from the current
     /// one on (the start point included when called right after loading).
     pub fn run(&mut self, mut sample: impl FnMut(f64, &[f64]) -> Result<()>) -> Result<()> {
+        supervise::running(self.time());
         sample(self.time(), &self.values())?;
         while !self.done() {
             self.step()?;
@@ -1017,6 +1077,7 @@ impl System {
             return Ok(());
         }
         for ci in 0..self.components.len() {
+            self.crumb(ci, Call::Terminate);
             let r = Common::terminate(self.instance(ci));
             self.check(ci, || "fmi2Terminate".into(), None, r)?;
         }
@@ -1029,9 +1090,22 @@ impl System {
     }
 }
 
+impl Drop for System {
+    /// Frees the instances one by one, each behind its breadcrumb: fmi2FreeInstance and the
+    /// unloading of the binary run FMU code too.
+    fn drop(&mut self) {
+        let t = self.time();
+        for ci in 0..self.components.len() {
+            supervise::enter(ci, Call::FreeInstance, t, f64::NAN);
+            drop(self.components[ci].instance.take());
+            supervise::leave();
+        }
+    }
+}
+
 fn make_workdir(options: &Options) -> Result<tempfile::TempDir> {
     let base = options.workdir.clone().unwrap_or_else(std::env::temp_dir);
-    tempfile::Builder::new()
+    let dir = tempfile::Builder::new()
         .prefix("cosim-")
         .tempdir_in(&base)
         .map_err(|e| {
@@ -1040,7 +1114,10 @@ fn make_workdir(options: &Options) -> Result<tempfile::TempDir> {
                 base.display()
             ))
             .file(&base)
-        })
+        })?;
+    // A supervised child cannot remove it when an FMU crashes it; its parent then does.
+    supervise::workdir(dir.path());
+    Ok(dir)
 }
 
 /// Groups the plan into batches. Every action gets a level: a set is one above the get of

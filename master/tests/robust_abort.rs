@@ -1,18 +1,23 @@
-//! A hostile FMU that calls abort() inside fmi2DoStep (a tiny C FMU built with gcc).
+//! Hostile FMUs that crash the process: a tiny C FMU (tests/robust/abort_fmu.c, built with
+//! gcc) that aborts, writes through a null pointer, loops forever or calls exit() inside
+//! fmi2DoStep at t = 0.5 s, or aborts in its library constructor while being loaded.
 //!
-//! The master loads FMUs in process (as fmpy and libcosim do), so an abort() kills the
-//! master with SIGABRT: nothing can report it by name from inside. This test pins down what
-//! is true then: the process ends by the signal, not by a hang; nothing was written outside
-//! the working folder; the rows computed before the abort are in the CSV (each row is flushed
-//! before the next step) and `<csv>.error.txt` marks them as partial. Running untrusted FMUs
-//! in a child process, so that the master survives an abort and names the FMU, is future
-//! work (fuzz/README.md).
+//! `cosim run` supervises the simulation in a child process (src/supervise.rs): the master
+//! survives, exits with status 1 (not by the signal) and names the instance, its file, the
+//! fmi2 function, the time and the signal; the six rows t = 0 .. 0.5 computed before the step
+//! at 0.5 stay in the CSV, `<csv>.error.txt` marks them partial, the child's unpacking folder
+//! is removed, and nothing is written outside the working folder. `--in-process` keeps the
+//! old trade-off: the FMU's abort ends cosim by SIGABRT (the rows still kept and marked).
+//!
+//! No timing assertions beyond "did not hang" (a loaded 2-core machine): the timeout case
+//! uses a 5 s limit and allows two minutes for the whole command.
 
 mod common;
 use common::scratch;
 use std::io::Write;
 use std::os::unix::process::ExitStatusExt;
-use std::process::Command;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
 
 const MD: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="Aborter" guid="{abort}">
@@ -23,22 +28,43 @@ const MD: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
   <ModelStructure><Outputs><Unknown index="1" dependencies=""/></Outputs></ModelStructure>
 </fmiModelDescription>"#;
 
-#[test]
-fn an_fmu_that_aborts_kills_the_in_process_master_by_signal_and_nothing_escapes() {
+/// A folder with the hostile FMU, the .ssd and an empty working folder `work/` (the current
+/// directory of the run, holding the CSV and `--workdir work/unpack`).
+struct Case {
+    dir: PathBuf,
+    work: PathBuf,
+    unpack: PathBuf,
+    out: PathBuf,
+    ssd: PathBuf,
+}
+
+fn listing(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+/// Builds the FMU with `define` (None: abort()), or None with a notice when gcc is missing.
+fn hostile(name: &str, define: Option<&str>) -> Option<Case> {
     if Command::new("gcc").arg("--version").output().is_err() {
         assert!(std::env::var("CI").as_deref() != Ok("true"), "gcc missing");
         eprintln!("notice: skipping: gcc missing");
-        return;
+        return None;
     }
-    let dir = scratch("abort");
+    let dir = scratch(name);
     let so = dir.join("Aborter.so");
     let src = common::manifest().join("tests/robust/abort_fmu.c");
-    let o = Command::new("gcc")
-        .args(["-shared", "-fPIC", "-O1", "-o"])
+    let mut gcc = Command::new("gcc");
+    gcc.args(["-shared", "-fPIC", "-O1", "-o"])
         .arg(&so)
-        .arg(&src)
-        .output()
-        .unwrap();
+        .arg(&src);
+    if let Some(d) = define {
+        gcc.arg(format!("-D{d}"));
+    }
+    let o = gcc.output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let fmu = dir.join("Aborter.fmu");
     {
@@ -53,48 +79,200 @@ fn an_fmu_that_aborts_kills_the_in_process_master_by_signal_and_nothing_escapes(
     let ssd = dir.join("s.ssd");
     std::fs::write(&ssd, r#"<ssd:SystemStructureDescription version="1.0" name="s" xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"><ssd:System name="s"><ssd:Elements><ssd:Component name="aborter" source="Aborter.fmu"/></ssd:Elements></ssd:System><ssd:DefaultExperiment startTime="0" stopTime="1"/></ssd:SystemStructureDescription>"#).unwrap();
     let work = dir.join("work");
-    std::fs::create_dir_all(&work).unwrap();
-    let out = work.join("r.csv");
-    let before: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name())
-        .collect();
+    let unpack = work.join("unpack");
+    std::fs::create_dir_all(&unpack).unwrap();
+    Some(Case {
+        out: work.join("r.csv"),
+        dir,
+        work,
+        unpack,
+        ssd,
+    })
+}
+
+fn run(c: &Case, extra: &[&str]) -> Output {
     let started = std::time::Instant::now();
     let o = Command::new(env!("CARGO_BIN_EXE_cosim"))
-        .current_dir(&work)
-        .args(["run", ssd.to_str().unwrap(), "--step", "0.1", "--out"])
-        .arg(&out)
+        .current_dir(&c.work)
+        .args(["run", c.ssd.to_str().unwrap(), "--step", "0.1", "--out"])
+        .arg(&c.out)
+        .arg("--workdir")
+        .arg(&c.unpack)
+        .args(extra)
         .output()
         .unwrap();
     eprintln!(
-        "status {:?}, stderr: {}",
+        "status {:?}, stderr:\n{}",
         o.status,
         String::from_utf8_lossy(&o.stderr)
     );
-    assert!(started.elapsed().as_secs() < 60, "no hang");
-    assert_eq!(
-        o.status.signal(),
-        Some(6),
-        "killed by SIGABRT: {:?}",
-        o.status
-    );
-    // Nothing new beside the inputs: whatever the run left is inside the working folder.
-    let after: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name())
-        .collect();
-    assert_eq!(before, after);
-    assert!(!dir.parent().unwrap().join("r.csv").exists());
-    // The rows before the abort (t = 0 .. 0.5) are on disk, and the marker says the run
-    // did not finish.
-    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(started.elapsed().as_secs() < 120, "no hang");
+    o
+}
+
+/// The rows before the failing step are kept, marked partial, and nothing escaped.
+fn assert_kept_and_marked(c: &Case, error: &str) {
+    let text = std::fs::read_to_string(&c.out).unwrap();
     let rows: Vec<&str> = text.lines().skip(1).collect();
-    eprintln!("CSV after the abort:\n{text}");
     assert_eq!(rows.len(), 6, "{text}");
-    assert!(rows[5].starts_with("0.5"), "{text}");
-    let marker = std::fs::read_to_string(cosim::results::error_file_for(&out)).unwrap();
+    assert!(rows[5].starts_with("0.5,"), "{text}");
+    let marker = std::fs::read_to_string(cosim::results::error_file_for(&c.out)).unwrap();
+    assert!(marker.contains(error), "{marker}");
+    assert!(
+        marker.contains("the 6 rows") && marker.contains("are partial"),
+        "{marker}"
+    );
+    // Nothing new beside the inputs; in the working folder only the CSV, its marker and the
+    // (emptied) unpacking folder: the child's cosim-* folder was removed by the supervisor.
+    assert_eq!(
+        listing(&c.dir),
+        ["Aborter.fmu", "Aborter.so", "s.ssd", "work"]
+    );
+    assert_eq!(listing(&c.work), ["r.csv", "r.csv.error.txt", "unpack"]);
+    assert_eq!(listing(&c.unpack), Vec::<String>::new());
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn an_fmu_that_aborts_is_named_and_the_master_exits_normally() {
+    let Some(c) = hostile("abort", None) else {
+        return;
+    };
+    let o = run(&c, &[]);
+    assert_eq!(o.status.signal(), None, "not killed by a signal");
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    let error =
+        "FMU instance 'aborter' (Aborter.fmu) crashed with SIGABRT in fmi2DoStep at t = 0.5 s (step 0.1 s)";
+    assert!(e.contains(&format!("cosim: error: {error}")), "{e}");
+    assert!(
+        e.contains("partial results (6 rows, to t = 0.5 s) kept in"),
+        "{e}"
+    );
+    assert_kept_and_marked(&c, error);
+}
+
+#[test]
+fn an_fmu_that_writes_through_a_null_pointer_is_named() {
+    let Some(c) = hostile("segv", Some("HOSTILE_SEGV")) else {
+        return;
+    };
+    let o = run(&c, &[]);
+    assert_eq!(o.status.code(), Some(1));
+    let error =
+        "FMU instance 'aborter' (Aborter.fmu) crashed with SIGSEGV in fmi2DoStep at t = 0.5 s (step 0.1 s)";
+    assert!(stderr(&o).contains(error), "{}", stderr(&o));
+    assert_kept_and_marked(&c, error);
+}
+
+#[test]
+fn an_fmu_that_hangs_is_killed_by_the_timeout_and_named() {
+    let Some(c) = hostile("hang", Some("HOSTILE_HANG")) else {
+        return;
+    };
+    let o = run(&c, &["--timeout", "5"]);
+    assert_eq!(o.status.code(), Some(1));
+    let error = "FMU instance 'aborter' (Aborter.fmu) did not finish within the timeout of 5 s and was killed in fmi2DoStep at t = 0.5 s (step 0.1 s)";
+    assert!(stderr(&o).contains(error), "{}", stderr(&o));
+    assert_kept_and_marked(&c, error);
+}
+
+#[test]
+fn an_fmu_that_calls_exit_inside_a_step_is_named() {
+    let Some(c) = hostile("exit", Some("HOSTILE_EXIT")) else {
+        return;
+    };
+    let o = run(&c, &[]);
+    assert_eq!(o.status.code(), Some(1));
+    let error = "FMU instance 'aborter' (Aborter.fmu) ended the process with exit status 3 in fmi2DoStep at t = 0.5 s (step 0.1 s)";
+    assert!(stderr(&o).contains(error), "{}", stderr(&o));
+    assert_kept_and_marked(&c, error);
+}
+
+#[test]
+fn an_fmu_that_aborts_while_loading_is_named_and_nothing_was_run() {
+    let Some(c) = hostile("ctor", Some("HOSTILE_CTOR")) else {
+        return;
+    };
+    let o = run(&c, &[]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert!(
+        e.contains(
+            "cosim: error: FMU instance 'aborter' (Aborter.fmu) crashed with SIGABRT in loading"
+        ),
+        "{e}"
+    );
+    assert!(!c.out.exists(), "no CSV: nothing ran");
+    let marker = std::fs::read_to_string(cosim::results::error_file_for(&c.out)).unwrap();
+    assert!(marker.contains("did not start"), "{marker}");
+    assert_eq!(listing(&c.unpack), Vec::<String>::new());
+}
+
+#[test]
+fn a_run_that_ends_normally_reads_the_same_supervised_and_in_process() {
+    let Some(c) = hostile("fine", None) else {
+        return;
+    };
+    // Stops before the step that would abort.
+    let supervised = run(&c, &["--stop", "0.3"]);
+    let csv = std::fs::read_to_string(&c.out).unwrap();
+    let in_process = run(&c, &["--stop", "0.3", "--in-process"]);
+    assert_eq!(supervised.status.code(), Some(0));
+    assert_eq!(in_process.status.code(), Some(0));
+    assert_eq!(stderr(&supervised), stderr(&in_process));
+    assert!(stderr(&supervised).contains("cosim: 4 rows to t = 0.3 s written to"));
+    assert_eq!(csv, std::fs::read_to_string(&c.out).unwrap());
+    assert_eq!(csv.lines().count(), 5);
+    assert!(!cosim::results::error_file_for(&c.out).exists());
+    assert_eq!(listing(&c.unpack), Vec::<String>::new());
+}
+
+#[test]
+fn in_process_an_fmu_that_aborts_kills_the_master_by_signal_and_the_rows_stay_marked() {
+    let Some(c) = hostile("inproc", None) else {
+        return;
+    };
+    let o = run(&c, &["--in-process"]);
+    // The trade-off of --in-process: nothing can name the FMU, the process ends by SIGABRT.
+    assert_eq!(o.status.signal(), Some(libc_sigabrt()), "{:?}", o.status);
+    let text = std::fs::read_to_string(&c.out).unwrap();
+    assert_eq!(text.lines().skip(1).count(), 6, "{text}");
+    let marker = std::fs::read_to_string(cosim::results::error_file_for(&c.out)).unwrap();
     assert!(
         marker.contains("not finished") && marker.contains("partial"),
         "{marker}"
     );
+    assert_eq!(
+        listing(&c.dir),
+        ["Aborter.fmu", "Aborter.so", "s.ssd", "work"]
+    );
+}
+
+fn libc_sigabrt() -> i32 {
+    6 // SIGABRT on Linux
+}
+
+#[test]
+fn the_supervised_library_call_refuses_a_multithreaded_process() {
+    let Some(c) = hostile("threads", None) else {
+        return;
+    };
+    // The test harness runs this test on a thread of its own: forking here could deadlock.
+    let r = cosim::supervise::run_to_csv(
+        &c.ssd,
+        &cosim::Options::default(),
+        &c.out,
+        false,
+        &cosim::supervise::Supervision::default(),
+    );
+    let e = r.expect_err("refused");
+    assert!(
+        e.message.contains("safe only in a single-threaded process"),
+        "{e}"
+    );
+    assert!(!c.out.exists());
 }
