@@ -49,13 +49,18 @@ fn listing(dir: &Path) -> Vec<String> {
 
 /// Builds the FMU with `define` (None: abort()), or None with a notice when gcc is missing.
 fn hostile(name: &str, define: Option<&str>) -> Option<Case> {
+    hostile_as(name, define, "Aborter")
+}
+
+/// The same, packed as `<file>.fmu` (the binary inside keeps its model identifier).
+fn hostile_as(name: &str, define: Option<&str>, file: &str) -> Option<Case> {
     if Command::new("gcc").arg("--version").output().is_err() {
         assert!(std::env::var("CI").as_deref() != Ok("true"), "gcc missing");
         eprintln!("notice: skipping: gcc missing");
         return None;
     }
     let dir = scratch(name);
-    let so = dir.join("Aborter.so");
+    let so = dir.join(format!("{file}.so"));
     let src = common::manifest().join("tests/robust/abort_fmu.c");
     let mut gcc = Command::new("gcc");
     gcc.args(["-shared", "-fPIC", "-O1", "-o"])
@@ -66,7 +71,7 @@ fn hostile(name: &str, define: Option<&str>) -> Option<Case> {
     }
     let o = gcc.output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let fmu = dir.join("Aborter.fmu");
+    let fmu = dir.join(format!("{file}.fmu"));
     {
         let mut z = zip::ZipWriter::new(std::fs::File::create(&fmu).unwrap());
         let opts = zip::write::SimpleFileOptions::default();
@@ -153,6 +158,36 @@ fn an_fmu_that_aborts_is_named_and_the_master_exits_normally() {
         "{e}"
     );
     assert_kept_and_marked(&c, error);
+}
+
+#[test]
+fn the_crashing_instance_is_named_among_several() {
+    // Two well-behaved instances of Calm.fmu around the aborting one: the breadcrumb's
+    // component index must pick the right name and file.
+    let Some(calm) = hostile_as("several", Some("HOSTILE_AT=1e9"), "Calm") else {
+        return;
+    };
+    let Some(c) = hostile("several-abort", None) else {
+        return;
+    };
+    std::fs::copy(calm.dir.join("Calm.fmu"), c.dir.join("Calm.fmu")).unwrap();
+    std::fs::write(&c.ssd, r#"<ssd:SystemStructureDescription version="1.0" name="s" xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"><ssd:System name="s"><ssd:Elements><ssd:Component name="first" source="Calm.fmu"/><ssd:Component name="aborter" source="Aborter.fmu"/><ssd:Component name="last" source="Calm.fmu"/></ssd:Elements></ssd:System><ssd:DefaultExperiment startTime="0" stopTime="1"/></ssd:SystemStructureDescription>"#).unwrap();
+    let o = run(&c, &[]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert!(
+        e.contains(
+            "FMU instance 'aborter' (Aborter.fmu) crashed with SIGABRT in fmi2DoStep at t = 0.5 s"
+        ),
+        "{e}"
+    );
+    let text = std::fs::read_to_string(&c.out).unwrap();
+    assert!(
+        text.starts_with("\"time\",\"first.y\",\"aborter.y\",\"last.y\"\n"),
+        "{text}"
+    );
+    assert_eq!(text.lines().count(), 7, "{text}");
+    assert_eq!(listing(&c.unpack), Vec::<String>::new());
 }
 
 #[test]
@@ -261,7 +296,10 @@ fn the_supervised_library_call_refuses_a_multithreaded_process() {
     let Some(c) = hostile("threads", None) else {
         return;
     };
-    // The test harness runs this test on a thread of its own: forking here could deadlock.
+    // A second thread alive during the call, whatever the harness does (with
+    // --test-threads=1 a test may run on the main thread): forking now could deadlock.
+    let (tx, rx) = std::sync::mpsc::channel::<()>();
+    let other = std::thread::spawn(move || rx.recv());
     let r = cosim::supervise::run_to_csv(
         &c.ssd,
         &cosim::Options::default(),
@@ -269,6 +307,8 @@ fn the_supervised_library_call_refuses_a_multithreaded_process() {
         false,
         &cosim::supervise::Supervision::default(),
     );
+    drop(tx);
+    let _ = other.join();
     let e = r.expect_err("refused");
     assert!(
         e.message.contains("safe only in a single-threaded process"),

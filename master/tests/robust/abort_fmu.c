@@ -5,6 +5,7 @@
  *   HOSTILE_HANG  loops forever                 -> killed by --timeout
  *   HOSTILE_EXIT  exit(3) from inside the step   -> the process ends with status 3
  *   HOSTILE_CTOR  abort() in the library's constructor, at dlopen (while loading)
+ * HOSTILE_AT=T moves the time from 0.5 s to T (1e9: a well-behaved FMU).
  * Every other fmi2 function is a stub returning fmi2OK. */
 #include <stdlib.h>
 #include <stddef.h>
@@ -34,7 +35,10 @@ void *fmi2Instantiate() { t = 0; return &token; }
 void fmi2FreeInstance() {}
 int fmi2SetupExperiment(void *c, int td, double tol, double start) { (void)c; (void)td; (void)tol; t = start; return 0; }
 int fmi2GetReal(void *c, const unsigned *vr, size_t n, double *v) { (void)c; (void)vr; for (size_t i = 0; i < n; i++) v[i] = t; return 0; }
-int fmi2DoStep(void *c, double tc, double h) { (void)c; if (tc >= 0.5 - 1e-9) misbehave(); t = tc + h; return 0; }
+#ifndef HOSTILE_AT
+#define HOSTILE_AT 0.5
+#endif
+int fmi2DoStep(void *c, double tc, double h) { (void)c; if (tc >= HOSTILE_AT - 1e-9) misbehave(); t = tc + h; return 0; }
 #define STUB(name) int name() { return 0; }
 STUB(fmi2SetDebugLogging) STUB(fmi2EnterInitializationMode) STUB(fmi2ExitInitializationMode)
 STUB(fmi2Terminate) STUB(fmi2Reset) STUB(fmi2GetInteger) STUB(fmi2GetBoolean) STUB(fmi2GetString)
