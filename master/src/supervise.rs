@@ -139,6 +139,9 @@ struct Header {
     names_len: AtomicU32,
     workdir_len: AtomicU32,
     result_len: AtomicU32,
+    /// 1 when the child's own code panicked (then it exits with 101; an FMU that calls
+    /// exit(101) is not confused with it).
+    panicked: AtomicU32,
 }
 
 /// The shared page of this process when it is a supervised child; null otherwise (in process,
@@ -245,6 +248,8 @@ pub struct Crash {
     pub step: Option<f64>,
     /// Whether the run loop had started (false: while loading or initializing).
     pub running: bool,
+    /// The master's own code panicked (its message is on stderr).
+    pub panicked: bool,
 }
 
 /// Signal names for the messages.
@@ -310,15 +315,18 @@ impl Crash {
             None => String::new(),
         };
         let message = match (self.call, self.inside_call, who.is_empty()) {
+            _ if self.panicked => format!(
+                "the simulation process panicked (a bug in cosim: the panic message is above){}",
+                match (self.call, who.is_empty()) {
+                    (Some(call), false) => format!("; the last FMU call was {} of {who}{at}", call.name()),
+                    _ => String::new(),
+                }
+            ),
             (Some(call), true, false) => format!("{who} {how} in {}{at}", call.name()),
             (Some(call), false, false) => format!(
                 "the simulation process {how} between FMU calls (the last, {} of {who}{at}, had returned)",
                 call.name()
             ),
-            _ if self.exit_code == Some(101) && self.signal.is_none() => {
-                "the simulation process panicked (a bug in cosim: the panic message is above)"
-                    .to_string()
-            }
             _ => format!("the simulation process {how} before any FMU was called"),
         };
         let mut e = Error::new(message);
@@ -476,7 +484,13 @@ fn child(
             head.result_len.store(bytes.len() as u32, Relaxed);
             0
         }
-        Err(_) => 101,
+        Err(_) => {
+            // SAFETY: the header of the mapping (see header()).
+            unsafe { &*(base as *const Header) }
+                .panicked
+                .store(1, Relaxed);
+            101
+        }
     };
     let _ = std::io::stdout().flush();
     let _ = std::io::stderr().flush();
@@ -571,6 +585,7 @@ fn finish(
         time: call.and_then(|_| finite(head.time.load(Relaxed))),
         step: call.and_then(|_| finite(head.step.load(Relaxed))),
         running: head.phase.load(Relaxed) == 1,
+        panicked: head.panicked.load(Relaxed) == 1,
     };
     let error = crash.to_error(supervision.timeout);
     // The child's unpacking folder would stay behind: remove it, if it is what it claims.
@@ -814,6 +829,7 @@ mod tests {
             time: Some(0.30000000000000004),
             step: Some(0.1),
             running: true,
+            panicked: false,
         };
         let e = c.to_error(None);
         assert_eq!(
@@ -832,8 +848,26 @@ mod tests {
             .contains("did not finish within the timeout of 2.5 s and was killed in fmi2DoStep"));
         let between = Crash {
             inside_call: false,
-            ..c
+            ..c.clone()
         };
         assert!(between.to_error(None).message.contains("between FMU calls"));
+        // An FMU that calls exit(101) is the FMU's doing; only a caught panic is ours.
+        let exit101 = Crash {
+            signal: None,
+            exit_code: Some(101),
+            ..c.clone()
+        };
+        assert!(exit101
+            .to_error(None)
+            .message
+            .starts_with("FMU instance 'aborter' (Aborter.fmu) ended the process with exit status 101 in fmi2DoStep"));
+        let panicked = Crash {
+            panicked: true,
+            ..exit101
+        };
+        assert!(panicked
+            .to_error(None)
+            .message
+            .starts_with("the simulation process panicked (a bug in cosim"));
     }
 }
