@@ -23,7 +23,12 @@ fn main() {
         },
         7,
     );
-    scenario.duration_s = 200.0;
+    // `RESIDUAL_BENCH_SAMPLES` (default 10^5) sets the log's length at 500 Hz.
+    let samples: usize = std::env::var("RESIDUAL_BENCH_SAMPLES")
+        .ok()
+        .and_then(|v| v.parse::<f64>().ok())
+        .map_or(100_000, |v| v as usize);
+    scenario.duration_s = samples as f64 / scenario.rate_hz;
     scenario.hide(Effect::RotorDrag);
     let t0 = Instant::now();
     let log = scenario.generate().unwrap();
@@ -32,6 +37,15 @@ fn main() {
     let t1 = Instant::now();
     let log = FlightLog::parse(&text, "bench.csv", None).unwrap();
     let read = t1.elapsed().as_secs_f64();
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/residual-bench");
+    std::fs::create_dir_all(&dir).unwrap();
+    let log_path = dir.join(format!("log-{samples}.csv"));
+    std::fs::write(&log_path, &text).unwrap();
+    // `RESIDUAL_BENCH_WRITE_ONLY=1`: write the log (for profiling the command) and stop.
+    if std::env::var_os("RESIDUAL_BENCH_WRITE_ONLY").is_some() {
+        println!("log written to {}", log_path.display());
+        return;
+    }
     let options = Options::default();
     // For profiling: `RESIDUAL_BENCH_REPEAT=N` runs the analysis N times and stops.
     if let Some(n) = std::env::var("RESIDUAL_BENCH_REPEAT")
@@ -88,8 +102,6 @@ fn main() {
         solves += 1;
     }
     let solve = t4.elapsed().as_secs_f64() / solves as f64;
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/residual-bench");
-    std::fs::create_dir_all(&dir).unwrap();
     let mut f = std::io::BufWriter::new(std::fs::File::create(dir.join("regression.csv")).unwrap());
     writeln!(f, "y,{}", names.join(",")).unwrap();
     for i in 0..y.len() {

@@ -199,10 +199,14 @@ impl FlightLog {
             message,
         };
         let mut metadata = BTreeMap::new();
-        let mut lines = text.lines().enumerate();
+        // Lines are numbered as `str::lines` numbers them (split at '\n', a '\r' before it
+        // dropped); `body` is the byte offset of the first line after the header.
         let mut header: Option<(usize, Vec<String>)> = None;
-        for (index, line) in lines.by_ref() {
-            let trimmed = line.trim();
+        let mut body = text.len();
+        let mut offset = 0;
+        for (index, raw) in text.split_inclusive('\n').enumerate() {
+            offset += raw.len();
+            let trimmed = raw.trim();
             if trimmed.is_empty() {
                 continue;
             }
@@ -216,6 +220,7 @@ impl FlightLog {
                 index + 1,
                 trimmed.split(',').map(|c| c.trim().to_string()).collect(),
             ));
+            body = offset;
             break;
         }
         let (header_line, header) =
@@ -280,51 +285,176 @@ impl FlightLog {
             columns.iter().map(|(k, v)| (k.as_str(), v)).collect();
         let slot = |name: &str| wanted.iter().position(|(k, _)| *k == name).unwrap();
         let time_slot = slot("t");
-        let mut rows: Vec<Vec<f64>> = Vec::new();
-        let mut cells: Vec<&str> = Vec::new();
-        for (index, line) in lines {
-            let line_number = index + 1;
-            let trimmed = line.trim();
-            if trimmed.is_empty() || trimmed.starts_with('#') {
-                continue;
-            }
-            cells.clear();
-            cells.extend(trimmed.split(','));
-            let mut row = Vec::with_capacity(wanted.len());
-            for (_, (column, scale, offset, source)) in &wanted {
-                let cell = cells.get(*column).map(|c| c.trim()).ok_or_else(|| {
-                    error(
+        let width = wanted.len();
+        let targets: Vec<(usize, f64, f64)> = wanted
+            .iter()
+            .map(|(_, (column, scale, offset, _))| (*column, *scale, *offset))
+            .collect();
+        // The exact error of a line the fast path could not read: the cells in the order of
+        // `wanted` (canonical names), the first missing, non-numeric or non-finite one.
+        let line_error = |line_number: usize, line: &str| -> LogError {
+            let cells: Vec<&str> = line.trim().split(',').collect();
+            for (_, (column, _, _, source)) in &wanted {
+                let Some(cell) = cells.get(*column).map(|c| c.trim()) else {
+                    return error(
                         line_number,
                         source,
                         format!("row has {} cells, the header {}", cells.len(), header.len()),
-                    )
-                })?;
-                let value: f64 = cell
-                    .parse()
-                    .map_err(|_| error(line_number, source, format!("not a number: '{cell}'")))?;
-                if !value.is_finite() {
-                    return Err(error(
-                        line_number,
-                        source,
-                        format!("value is not finite: '{cell}'"),
-                    ));
-                }
-                row.push(scale * value + offset);
-            }
-            if let Some(previous) = rows.last() {
-                if row[time_slot] <= previous[time_slot] {
-                    return Err(error(
-                        line_number,
-                        &columns["t"].3,
-                        format!(
-                            "time not increasing: {} s after {} s",
-                            row[time_slot], previous[time_slot]
-                        ),
-                    ));
+                    );
+                };
+                match cell.parse::<f64>() {
+                    Err(_) => return error(line_number, source, format!("not a number: '{cell}'")),
+                    Ok(v) if !v.is_finite() => {
+                        return error(
+                            line_number,
+                            source,
+                            format!("value is not finite: '{cell}'"),
+                        )
+                    }
+                    Ok(_) => {}
                 }
             }
-            rows.push(row);
+            error(line_number, "", "unreadable row".into())
+        };
+        let time_error = |line_number: usize, now: f64, before: f64| {
+            error(
+                line_number,
+                &columns["t"].3,
+                format!("time not increasing: {now} s after {before} s"),
+            )
+        };
+        let last_column = targets.iter().map(|t| t.0).max().unwrap_or(0);
+        // One part of the body: rows (flat, `width` values each) up to its first bad line, the
+        // line number of its first row, and that error. Cells are found by one scan for ','
+        // and only the mapped ones are parsed (std's correctly rounded `f64::from_str`).
+        let parse_part = |part: &str, first_line: usize| {
+            let mut rows: Vec<f64> = Vec::with_capacity(width * (part.len() / 200 + 1));
+            let mut first_row_line = None;
+            let mut values = vec![f64::NAN; last_column + 1];
+            let mut previous_time: Option<f64> = None;
+            let bytes = part.as_bytes();
+            let (mut position, mut i) = (0, 0);
+            // Lines as `str::lines` cuts them (the '\r' of "\r\n" goes with the trim).
+            while position < bytes.len() {
+                let end = bytes[position..]
+                    .iter()
+                    .position(|b| *b == b'\n')
+                    .map_or(bytes.len(), |e| position + e);
+                let line = &part[position..end];
+                let line_number = first_line + i;
+                position = end + 1;
+                i += 1;
+                let trimmed = trim_ascii_fast(line);
+                if trimmed.is_empty() || trimmed.starts_with('#') {
+                    continue;
+                }
+                let mut ok = true;
+                let mut cells = 0;
+                let (mut column, mut cell_start) = (0, 0);
+                let line_bytes = trimmed.as_bytes();
+                for j in 0..=line_bytes.len() {
+                    if j < line_bytes.len() && line_bytes[j] != b',' {
+                        continue;
+                    }
+                    cells = column + 1;
+                    if column > last_column {
+                        break;
+                    }
+                    match trim_ascii_fast(&trimmed[cell_start..j]).parse::<f64>() {
+                        Ok(v) if v.is_finite() => values[column] = v,
+                        // Not needed: a bad value in a column nobody reads is no error.
+                        _ if !targets.iter().any(|t| t.0 == column) => {}
+                        _ => {
+                            ok = false;
+                            break;
+                        }
+                    }
+                    column += 1;
+                    cell_start = j + 1;
+                }
+                if !ok || cells <= last_column {
+                    return (rows, first_row_line, Some(line_error(line_number, line)));
+                }
+                let start = rows.len();
+                rows.extend(
+                    targets
+                        .iter()
+                        .map(|(c, scale, offset)| scale * values[*c] + offset),
+                );
+                let time = rows[start + time_slot];
+                if let Some(before) = previous_time {
+                    if time <= before {
+                        return (
+                            rows,
+                            first_row_line,
+                            Some(time_error(line_number, time, before)),
+                        );
+                    }
+                }
+                previous_time = Some(time);
+                first_row_line.get_or_insert(line_number);
+            }
+            (rows, first_row_line, None)
+        };
+        // The body in one part per core, cut at line ends (parsing is most of reading a
+        // long log); errors are reported in file order, as a sequential read would.
+        let text_body = &text[body..];
+        let parts_wanted = if text_body.len() > 1 << 20 {
+            std::thread::available_parallelism().map_or(1, |n| n.get().min(4))
+        } else {
+            1
+        };
+        let mut parts: Vec<(&str, usize)> = Vec::with_capacity(parts_wanted);
+        let mut start = 0;
+        let mut line = header_line + 1;
+        for p in 1..=parts_wanted {
+            let mut end = if p == parts_wanted {
+                text_body.len()
+            } else {
+                (text_body.len() * p / parts_wanted).max(start)
+            };
+            while end < text_body.len() && text_body.as_bytes()[end - 1] != b'\n' {
+                end += 1;
+            }
+            let piece = &text_body[start..end];
+            parts.push((piece, line));
+            line += piece.bytes().filter(|b| *b == b'\n').count();
+            start = end;
         }
+        let results: Vec<(Vec<f64>, Option<usize>, Option<LogError>)> = if parts.len() == 1 {
+            vec![parse_part(parts[0].0, parts[0].1)]
+        } else {
+            std::thread::scope(|scope| {
+                let handles: Vec<_> = parts
+                    .iter()
+                    .map(|(piece, first)| scope.spawn(|| parse_part(piece, *first)))
+                    .collect();
+                handles
+                    .into_iter()
+                    .map(|h| h.join().expect("a log reader thread panicked"))
+                    .collect()
+            })
+        };
+        let mut flat: Vec<f64> = Vec::new();
+        for (rows, first_row_line, failure) in results {
+            // The first row of a part against the last row of the parts before it.
+            let before = flat.len().checked_sub(width).map(|s| flat[s + time_slot]);
+            if let (Some(line_number), Some(before)) = (first_row_line, before) {
+                let now = rows[time_slot];
+                if now <= before {
+                    return Err(time_error(line_number, now, before));
+                }
+            }
+            if flat.is_empty() {
+                flat = rows;
+            } else {
+                flat.extend_from_slice(&rows);
+            }
+            if let Some(e) = failure {
+                return Err(e);
+            }
+        }
+        let rows: Vec<&[f64]> = flat.chunks_exact(width).collect();
         if rows.len() < MIN_SAMPLES {
             return Err(error(
                 0,
@@ -337,7 +467,7 @@ impl FlightLog {
         }
         let get = |name: &str| {
             let s = slot(name);
-            move |row: &Vec<f64>| row[s]
+            move |row: &&[f64]| row[s]
         };
         let (t, qw, qx, qy, qz) = (get("t"), get("qw"), get("qx"), get("qy"), get("qz"));
         let series3 = |a: &str, b: &str, c: &str| {
@@ -447,6 +577,14 @@ impl FlightLog {
     }
 }
 
+/// `str::trim`, with a check of the two end bytes first (cells and lines are rarely padded).
+fn trim_ascii_fast(s: &str) -> &str {
+    match (s.as_bytes().first(), s.as_bytes().last()) {
+        (Some(a), Some(b)) if a.is_ascii_graphic() && b.is_ascii_graphic() => s,
+        _ => s.trim(),
+    }
+}
+
 /// Median of a slice (reorders it); 0 for an empty slice.
 pub fn median(values: &mut [f64]) -> f64 {
     if values.is_empty() {
@@ -466,8 +604,9 @@ const OUTLIER_HALF_WINDOW: usize = 5;
 pub fn replace_rotor_outliers(speeds: &mut [Vec<f64>]) -> usize {
     let n = speeds.len();
     let rotors = speeds.first().map_or(0, |w| w.len());
-    let mut count = 0;
-    for i in 0..rotors {
+    // Per rotor (independent of the others, so the rotors are shared out between threads):
+    // the samples to replace and their medians.
+    let find = |i: usize| -> Vec<(usize, f64)> {
         let series: Vec<f64> = speeds.iter().map(|w| w[i]).collect();
         let medians = running_median(&series, OUTLIER_HALF_WINDOW);
         let mut deviations: Vec<f64> = series
@@ -476,12 +615,47 @@ pub fn replace_rotor_outliers(speeds: &mut [Vec<f64>]) -> usize {
             .map(|(x, m)| (x - m).abs())
             .collect();
         let scale = 1.4826 * median(&mut deviations);
-        for k in 0..n {
-            let deviation = (series[k] - medians[k]).abs();
-            if deviation > 8.0 * scale && deviation > 0.15 * medians[k].abs() {
-                speeds[k][i] = medians[k];
-                count += 1;
-            }
+        (0..n)
+            .filter(|&k| {
+                let deviation = (series[k] - medians[k]).abs();
+                deviation > 8.0 * scale && deviation > 0.15 * medians[k].abs()
+            })
+            .map(|k| (k, medians[k]))
+            .collect()
+    };
+    let threads = if n * rotors > 1 << 16 {
+        std::thread::available_parallelism().map_or(1, |t| t.get().min(rotors))
+    } else {
+        1
+    };
+    let replacements: Vec<Vec<(usize, f64)>> = if threads <= 1 {
+        (0..rotors).map(find).collect()
+    } else {
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..threads)
+                .map(|t| {
+                    let find = &find;
+                    scope.spawn(move || {
+                        (t..rotors)
+                            .step_by(threads)
+                            .map(|i| (i, find(i)))
+                            .collect::<Vec<_>>()
+                    })
+                })
+                .collect();
+            let mut all: Vec<(usize, Vec<(usize, f64)>)> = handles
+                .into_iter()
+                .flat_map(|h| h.join().expect("an outlier worker panicked"))
+                .collect();
+            all.sort_by_key(|(i, _)| *i);
+            all.into_iter().map(|(_, r)| r).collect()
+        })
+    };
+    let mut count = 0;
+    for (i, list) in replacements.into_iter().enumerate() {
+        for (k, value) in list {
+            speeds[k][i] = value;
+            count += 1;
         }
     }
     count

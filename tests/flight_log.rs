@@ -147,3 +147,42 @@ fn nothing_is_written_when_the_log_is_bad() {
     );
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// A log longer than 1 MB is read in parts on several threads: the values are those of a
+/// sequential read, and an error is reported at its own line in whichever part it falls,
+/// including a time step backwards right at the cut between two parts.
+#[test]
+fn a_long_log_read_in_parts_reads_and_refuses_like_a_short_one() {
+    let rows = 25_000; // about 1.5 MB
+    let text = log_text(rows);
+    assert!(text.len() > 1 << 20);
+    let log = FlightLog::parse(&text, "long.csv", None).unwrap();
+    assert_eq!(log.len(), rows);
+    for k in [0, 1, rows / 2 - 1, rows / 2, rows / 2 + 1, rows - 1] {
+        assert_eq!(log.time_s[k], k as f64 * 0.002, "sample {k}");
+    }
+    // Rows are of similar length, so every cut between parts lies within a few rows of a
+    // multiple of rows / parts: a time step backwards at each row around them.
+    let lines: Vec<String> = text.lines().map(String::from).collect();
+    let header_lines = 2;
+    for parts in [2usize, 3, 4] {
+        for k in (rows / parts - 30..rows / parts + 30).step_by(3) {
+            let mut bad = lines.clone();
+            bad[header_lines + k] = row(k - 1);
+            let e = refuse(&bad.join("\n"));
+            assert_eq!(
+                (e.line, e.column.as_str()),
+                (header_lines + k + 1, "t"),
+                "row {k}: {e}"
+            );
+        }
+    }
+    let mut bad = lines.clone();
+    bad[header_lines + rows - 7] = bad[header_lines + rows - 7].replacen("9.81", "x", 1);
+    let e = refuse(&bad.join("\n"));
+    assert_eq!(
+        (e.line, e.column.as_str()),
+        (header_lines + rows - 6, "az"),
+        "{e}"
+    );
+}

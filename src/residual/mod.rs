@@ -36,7 +36,7 @@ pub mod synthetic;
 
 use crate::flight_log::{FlightLog, Mapping};
 use crate::preset::Preset;
-use model::{corrected_model, CorrectedModel, Effect, ExpectedSign, Segment, CHANNELS};
+use model::{corrected_model, CorrectedModel, Effect, ExpectedSign, Segment, Wrenches, CHANNELS};
 use nalgebra::{DMatrix, DVector};
 use select::Design;
 use signal::ZeroPhaseLowPass;
@@ -204,6 +204,12 @@ struct Prepared {
     /// Per segment, the kept (decimated, in-flight, away from the ends) sample indices.
     rows: Vec<Vec<usize>>,
     filter: ZeroPhaseLowPass,
+    /// Per segment, the declared model's predictions (raw and filtered) and its rotors'
+    /// wrenches: the outlier test, the noise floor, the layout check, the first
+    /// linearisation, the before-metrics and the plots all use them.
+    declared_raw: Vec<[Vec<f64>; 6]>,
+    declared_filtered: Vec<[Vec<f64>; 6]>,
+    declared_wrenches: Vec<Vec<crate::airframe::Wrench>>,
 }
 
 impl Prepared {
@@ -220,15 +226,31 @@ impl Prepared {
         let rate = 1.0 / segments.first().map_or(0.002, |s| s.dt_s);
         let filter = ZeroPhaseLowPass::new(options.cutoff_hz, rate);
         let edge = signal::edge_samples(options.cutoff_hz, rate);
+        let (mut declared_raw, mut declared_filtered, mut declared_wrenches) =
+            (Vec::new(), Vec::new(), Vec::new());
         for segment in &mut segments {
             segment.cache_still_air(&declared.vehicle.airframe);
-            outliers += reject_measurement_outliers(segment, declared);
-            let filtered = std::array::from_fn(|c| {
-                let mut x = segment.measured_raw[c].clone();
-                filter.apply(&mut x);
-                x
-            });
-            measured.push(filtered);
+            let n = segment.len();
+            let mut raw: [Vec<f64>; 6] = std::array::from_fn(|_| vec![0.0; n]);
+            let mut wrenches = Vec::new();
+            segment.predict_parallel(
+                declared,
+                &mut raw,
+                Wrenches::Store(&mut wrenches),
+                options.threads,
+            );
+            outliers += reject_measurement_outliers(segment, &raw, options.threads);
+            // Twelve independent series (declared predictions, measurements) through the
+            // filter, spread over the threads.
+            let mut series: Vec<Vec<f64>> =
+                raw.iter().chain(&segment.measured_raw).cloned().collect();
+            parallel_for_each_mut(&mut series, options.threads, |x| filter.apply(x));
+            let mut series = series.into_iter();
+            let filtered: [Vec<f64>; 6] = std::array::from_fn(|_| series.next().unwrap());
+            declared_raw.push(raw);
+            declared_filtered.push(filtered);
+            declared_wrenches.push(wrenches);
+            measured.push(std::array::from_fn(|_| series.next().unwrap()));
             let n = segment.len();
             let mut kept = Vec::new();
             let mut k = edge;
@@ -249,6 +271,9 @@ impl Prepared {
                 measured,
                 rows,
                 filter,
+                declared_raw,
+                declared_filtered,
+                declared_wrenches,
             },
             outliers,
         )
@@ -260,11 +285,38 @@ impl Prepared {
 
     /// Filtered predictions of a model at the kept rows, channel-major.
     fn predictions(&self, model: &CorrectedModel) -> Vec<[Vec<f64>; 6]> {
+        self.predictions_with(model, None, None, 1)
+    }
+
+    /// [`Prepared::predictions`], reusing the rotors' wrenches given per segment (see
+    /// [`Wrenches::Reuse`]) or keeping them.
+    fn predictions_with(
+        &self,
+        model: &CorrectedModel,
+        reuse: Option<&[Vec<crate::airframe::Wrench>]>,
+        mut keep: Option<&mut Vec<Vec<crate::airframe::Wrench>>>,
+        threads: usize,
+    ) -> Vec<[Vec<f64>; 6]> {
+        if let Some(kept) = keep.as_mut() {
+            kept.resize_with(self.segments.len(), Vec::new);
+        }
         self.segments
             .iter()
-            .map(|s| {
-                let mut p = s.predict_raw(model);
-                self.filter.apply_many(&mut p);
+            .enumerate()
+            .map(|(i, s)| {
+                let n = s.len();
+                let mut p: [Vec<f64>; 6] = std::array::from_fn(|_| vec![0.0; n]);
+                let wrenches = match (reuse, keep.as_mut()) {
+                    (Some(r), _) => Wrenches::Reuse(&r[i]),
+                    (None, Some(k)) => Wrenches::Store(&mut k[i]),
+                    (None, None) => Wrenches::Compute,
+                };
+                s.predict_parallel(model, &mut p, wrenches, threads);
+                if threads > 1 {
+                    parallel_for_each_mut(&mut p, threads, |x| self.filter.apply(x));
+                } else {
+                    self.filter.apply_many(&mut p);
+                }
                 p
             })
             .collect()
@@ -295,16 +347,30 @@ impl Prepared {
 }
 
 /// Replaces isolated spikes of the measured channels (far from the running median of the raw
-/// residual against the declared model) and returns how many samples were replaced.
-fn reject_measurement_outliers(segment: &mut Segment, model: &CorrectedModel) -> usize {
-    let predicted = segment.predict_raw(model);
+/// residual against the declared model's raw `predicted` channels) and returns how many
+/// samples were replaced.
+fn reject_measurement_outliers(
+    segment: &mut Segment,
+    predicted: &[Vec<f64>; 6],
+    threads: usize,
+) -> usize {
+    let mut channels: Vec<(&mut Vec<f64>, &Vec<f64>, usize)> = segment
+        .measured_raw
+        .iter_mut()
+        .zip(predicted)
+        .map(|(m, p)| (m, p, 0))
+        .collect();
+    parallel_for_each_mut(&mut channels, threads, |(measured, predicted, count)| {
+        *count = reject_channel_outliers(measured, predicted)
+    });
+    channels.iter().map(|c| c.2).sum()
+}
+
+/// [`reject_measurement_outliers`] of one channel.
+fn reject_channel_outliers(measured: &mut [f64], predicted: &[f64]) -> usize {
     let mut count = 0;
-    for c in 0..6 {
-        let residual: Vec<f64> = segment.measured_raw[c]
-            .iter()
-            .zip(&predicted[c])
-            .map(|(m, p)| m - p)
-            .collect();
+    {
+        let residual: Vec<f64> = measured.iter().zip(predicted).map(|(m, p)| m - p).collect();
         let medians = crate::flight_log::running_median(&residual, 5);
         let mut deviations: Vec<f64> = residual
             .iter()
@@ -313,11 +379,11 @@ fn reject_measurement_outliers(segment: &mut Segment, model: &CorrectedModel) ->
             .collect();
         let scale = 1.4826 * crate::flight_log::median(&mut deviations);
         if scale <= 0.0 {
-            continue;
+            return 0;
         }
         for k in 0..residual.len() {
             if (residual[k] - medians[k]).abs() > 8.0 * scale {
-                segment.measured_raw[c][k] = predicted[c][k] + medians[k];
+                measured[k] = predicted[k] + medians[k];
                 count += 1;
             }
         }
@@ -328,14 +394,13 @@ fn reject_measurement_outliers(segment: &mut Segment, model: &CorrectedModel) ->
 /// Noise floor of each filtered channel (see the module doc): white-noise level of the raw
 /// measurement and of the raw prediction from second differences, times the noise gain of
 /// the filtering pipeline, added in quadrature.
-fn noise_floor(prepared: &Prepared, model: &CorrectedModel) -> [f64; 6] {
+fn noise_floor(prepared: &Prepared) -> [f64; 6] {
     let mut sum = [0.0; 6];
     let mut weight = 0.0;
-    for segment in &prepared.segments {
+    for (segment, predicted) in prepared.segments.iter().zip(&prepared.declared_raw) {
         let dt = segment.dt_s;
         let gain = prepared.filter.noise_gain(None);
         let gain_derivative = prepared.filter.noise_gain(Some(dt));
-        let predicted = segment.predict_raw(model);
         let n = segment.len() as f64;
         for c in 0..6 {
             let measured = if c < 3 {
@@ -374,6 +439,20 @@ fn columns(
             .collect()
     };
     parallel_map(coefficients, threads, work)
+}
+
+/// `f` on every item, the items split into `threads` contiguous parts.
+fn parallel_for_each_mut<T: Send>(items: &mut [T], threads: usize, f: impl Fn(&mut T) + Sync) {
+    if threads <= 1 || items.len() < 2 {
+        items.iter_mut().for_each(f);
+        return;
+    }
+    let chunk = items.len().div_ceil(threads);
+    std::thread::scope(|scope| {
+        for part in items.chunks_mut(chunk) {
+            scope.spawn(|| part.iter_mut().for_each(&f));
+        }
+    });
 }
 
 fn parallel_map<T: Sync, R: Send>(
@@ -467,8 +546,7 @@ fn check_rotor_speed_dropouts(
 /// removed, so that constant offsets such as a thrust imbalance do not count) at the kept
 /// rows. A layout that agrees with the data gives a positive gain (below 1 where speed noise
 /// attenuates it); a wrong rotor order or spin direction a negative one.
-fn layout_gains(prepared: &Prepared, model: &CorrectedModel) -> [(f64, f64); 3] {
-    let predicted = prepared.predictions(model);
+fn layout_gains(prepared: &Prepared, predicted: &[[Vec<f64>; 6]]) -> [(f64, f64); 3] {
     let high_pass = |x: &[f64], half: usize| -> Vec<f64> {
         let mut prefix = vec![0.0; x.len() + 1];
         for (k, v) in x.iter().enumerate() {
@@ -516,6 +594,14 @@ type LagSearch = (
 /// A column of the design and the parameter vector it was computed at.
 type CachedColumn = ([f64; model::PARAMETER_COUNT], Vec<f64>);
 
+/// Stacked reference predictions at a parameter vector and the rotors' wrenches (per
+/// segment) that gave them.
+type Reference = (
+    [f64; model::PARAMETER_COUNT],
+    Vec<f64>,
+    Vec<Vec<crate::airframe::Wrench>>,
+);
+
 /// Residuals and regressor columns of the fitting and held-out segments at a parameter
 /// vector, with what does not change between linearisation points kept:
 /// - the reference predictions at a point serve both the residual and the columns;
@@ -540,8 +626,8 @@ struct Linearisation<'a> {
     options: &'a Options,
     measured_fit: Vec<f64>,
     measured_heldout: Vec<f64>,
-    /// Stacked predictions at the last point, per side.
-    reference: [Option<CachedColumn>; 2],
+    /// Stacked predictions at the last point and the rotors' wrenches there, per side.
+    reference: [Option<Reference>; 2],
     columns: [std::collections::HashMap<(Effect, usize), CachedColumn>; 2],
     /// Last lag search: point, best time constant, fitting and held-out columns.
     lag: Option<LagSearch>,
@@ -554,8 +640,20 @@ impl<'a> Linearisation<'a> {
         base: &'a crate::airframe::Airframe,
         floor: [f64; 6],
         options: &'a Options,
+        base_is_declared: bool,
     ) -> Self {
+        // At the declared point (theta = 0) the predictions are those `Prepared` made.
+        let seed = |p: &Prepared| {
+            base_is_declared.then(|| {
+                (
+                    [0.0; model::PARAMETER_COUNT],
+                    p.stack(&p.declared_filtered, &floor),
+                    p.declared_wrenches.clone(),
+                )
+            })
+        };
         Linearisation {
+            reference: [seed(fit), seed(heldout)],
             measured_fit: fit.stack(&fit.measured, &floor),
             measured_heldout: heldout.stack(&heldout.measured, &floor),
             fit,
@@ -563,7 +661,6 @@ impl<'a> Linearisation<'a> {
             base,
             floor,
             options,
-            reference: [None, None],
             columns: Default::default(),
             lag: None,
         }
@@ -578,17 +675,23 @@ impl<'a> Linearisation<'a> {
     }
 
     fn reference(&mut self, side: usize, theta: &[f64; model::PARAMETER_COUNT]) -> Vec<f64> {
-        if let Some((at, r)) = &self.reference[side] {
+        if let Some((at, r, _)) = &self.reference[side] {
             if at == theta {
                 return r.clone();
             }
         }
         let prepared = self.side(side);
+        let mut wrenches = Vec::new();
         let r = prepared.stack(
-            &prepared.predictions(&corrected_model(self.base, theta)),
+            &prepared.predictions_with(
+                &corrected_model(self.base, theta),
+                None,
+                Some(&mut wrenches),
+                self.options.threads,
+            ),
             &self.floor,
         );
-        self.reference[side] = Some((*theta, r.clone()));
+        self.reference[side] = Some((*theta, r.clone(), wrenches));
         r
     }
 
@@ -618,6 +721,11 @@ impl<'a> Linearisation<'a> {
         let prepared = self.side(side);
         let (base, floor) = (self.base, self.floor);
         let rows = prepared.row_count();
+        // The rotors' wrenches at `theta`, for the columns that do not move them.
+        let wrenches_here = self.reference[side]
+            .as_ref()
+            .filter(|(at, ..)| at == theta)
+            .map(|(_, _, w)| w.as_slice());
         let work = |&(effect, index): &(Effect, usize)| -> Vec<f64> {
             if effect == Effect::ImuBias {
                 // An offset added to the specific force: the column is 1 (divided by the
@@ -630,8 +738,9 @@ impl<'a> Linearisation<'a> {
             let step = effect.step();
             let mut moved = *theta;
             moved[index] += step;
+            let reuse = wrenches_here.filter(|_| !effect.moves_rotor_wrench());
             let shifted = prepared.stack(
-                &prepared.predictions(&corrected_model(base, &moved)),
+                &prepared.predictions_with(&corrected_model(base, &moved), reuse, None, 1),
                 &floor,
             );
             shifted
@@ -872,7 +981,7 @@ pub fn analyse(
             heldout.row_count()
         )));
     }
-    let floor = noise_floor(&fit, &declared);
+    let floor = noise_floor(&fit);
 
     // The declared rotor layout against the data (see `layout_gains`): roll and pitch
     // torques of the rotor-speed differences must move the measured rates the way the
@@ -880,7 +989,7 @@ pub fn analyse(
     // reversed roll or pitch is a rotor-order or position error the analysis cannot repair
     // (refused); reversed spins are corrected (every spin flipped) before the candidates are
     // tried, reported, and written into the corrected preset.
-    let layout_declared = layout_gains(&fit, &declared);
+    let layout_declared = layout_gains(&fit, &fit.declared_filtered);
     for (axis, (gain, half)) in ["roll", "pitch"].iter().zip(&layout_declared[..2]) {
         if gain + half < 0.0 {
             return Err(AnalysisError::Input(format!(
@@ -900,7 +1009,10 @@ pub fn analyse(
         }
     }
     let layout_after = if spins_reversed {
-        layout_gains(&fit, &corrected_model(&base, &zero))
+        layout_gains(
+            &fit,
+            &fit.predictions_with(&corrected_model(&base, &zero), None, None, options.threads),
+        )
     } else {
         layout_declared
     };
@@ -940,7 +1052,7 @@ pub fn analyse(
         candidate_coefficients.push((Effect::MotorLag, lag_index));
     }
     // Residual and regressor columns at a parameter vector (see [`Linearisation`]).
-    let mut lin = Linearisation::new(&fit, &heldout, &base, floor, options);
+    let mut lin = Linearisation::new(&fit, &heldout, &base, floor, options, !spins_reversed);
     let (y_fit, y_heldout, fit_columns, _, _) =
         lin.build(&zero, &candidate_coefficients, false, true);
     phase("first linearisation");
@@ -1315,8 +1427,9 @@ pub fn analyse(
                 + declared.accel_bias_m_s2;
     }
     phase("intervals+preset");
-    let before = metrics(&heldout, &declared, options);
-    let after = metrics(&heldout, &after_model, options);
+    let before = metrics(&heldout, &declared, &heldout.declared_filtered, options);
+    let after_predicted = heldout.predictions_with(&after_model, None, None, options.threads);
+    let after = metrics(&heldout, &after_model, &after_predicted, options);
 
     let refused = selected.is_empty();
     let weighted_rms: f64 =
@@ -1346,16 +1459,7 @@ pub fn analyse(
     // Plot series: the first held-out segment.
     let seg = &heldout.segments[0];
     let rows = &heldout.rows[0];
-    let pb = {
-        let mut p = seg.predict_raw(&declared);
-        p.iter_mut().for_each(|c| heldout.filter.apply(c));
-        p
-    };
-    let pa = {
-        let mut p = seg.predict_raw(&after_model);
-        p.iter_mut().for_each(|c| heldout.filter.apply(c));
-        p
-    };
+    let (pb, pa) = (&heldout.declared_filtered[0], &after_predicted[0]);
     let plot_time_s: Vec<f64> = rows
         .iter()
         .map(|&k| seg.time_s[k] - seg.time_s[0])
@@ -1575,8 +1679,12 @@ fn autocorrelation_inflation(residual: &DVector<f64>, channels: usize) -> f64 {
 }
 
 /// Held-out error metrics of a model.
-fn metrics(prepared: &Prepared, model: &CorrectedModel, options: &Options) -> Metrics {
-    let predicted = prepared.predictions(model);
+fn metrics(
+    prepared: &Prepared,
+    model: &CorrectedModel,
+    predicted: &[[Vec<f64>; 6]],
+    options: &Options,
+) -> Metrics {
     let mut m = Metrics::default();
     for c in 0..6 {
         let mut residual = Vec::new();
@@ -1698,11 +1806,26 @@ pub fn run(args: &ResidualArgs) -> Result<Analysis, AnalysisError> {
     if args.logs.is_empty() {
         return Err(AnalysisError::Input("no --log given".into()));
     }
+    let timing = std::env::var_os("MULTIROTOR_RESIDUAL_TIMING").is_some();
+    let started = std::time::Instant::now();
     let fit_logs = read(&args.logs)?;
     let heldout_logs = read(&args.heldout_logs)?;
+    if timing {
+        eprintln!(
+            "residual phase read logs: {:.3} s",
+            started.elapsed().as_secs_f64()
+        );
+    }
     let preset = Preset::load(&args.airframe)?;
     let analysis = analyse(&preset, &fit_logs, &heldout_logs, &args.options)?;
+    let written = std::time::Instant::now();
     report::write(&analysis, &args.out, &args.logs, &args.heldout_logs)?;
+    if timing {
+        eprintln!(
+            "residual phase write report: {:.3} s",
+            written.elapsed().as_secs_f64()
+        );
+    }
     Ok(analysis)
 }
 
@@ -1728,7 +1851,7 @@ pub fn first_step_regression(
     let rate = 1.0 / fit_segments[0].dt_s;
     let decimation = ((rate / (2.0 * options.cutoff_hz)).floor() as usize).max(1);
     let (fit, _) = Prepared::new(fit_segments, options, decimation, &declared);
-    let floor = noise_floor(&fit, &declared);
+    let floor = noise_floor(&fit);
     let coefficients: Vec<(Effect, usize)> = options
         .candidates
         .iter()

@@ -11,7 +11,7 @@
 //! ratio, wind, motor lag) are re-linearised at the fitted value by Gauss-Newton steps.
 
 use crate::aero::BodyAerodynamics;
-use crate::airframe::{Airframe, RotorEnvironment};
+use crate::airframe::{Airframe, RotorEnvironment, Wrench};
 use crate::dynamics::{Multirotor, RigidBodyState};
 use crate::flight_log::FlightLog;
 use nalgebra::{UnitQuaternion, Vector3};
@@ -184,6 +184,18 @@ impl Effect {
         }
     }
 
+    /// Whether moving this effect's coefficients changes the rotors' wrench
+    /// (`Airframe::rotor_wrench`): mass, inertia, the body's parasitic drag and the
+    /// accelerometer offset act after it (division by the mass, the rigid body's rotation, the
+    /// body force, the sensor), so their columns can reuse the wrenches of the point they are
+    /// taken at ([`Wrenches::Reuse`]).
+    pub fn moves_rotor_wrench(self) -> bool {
+        !matches!(
+            self,
+            Effect::MassError | Effect::InertiaError | Effect::ParasiticDrag | Effect::ImuBias
+        )
+    }
+
     pub fn expected_sign(self) -> ExpectedSign {
         match self {
             Effect::RotorDrag
@@ -296,6 +308,18 @@ pub fn corrected_model(base: &Airframe, theta: &[f64; PARAMETER_COUNT]) -> Corre
         motor_lag_s: theta[22],
         battery_sag: theta[23],
     }
+}
+
+/// What [`Segment::predict_with`] does with the rotors' wrench at each sample.
+pub enum Wrenches<'a> {
+    /// Compute it.
+    Compute,
+    /// Compute it and keep it (one per sample).
+    Store(&'a mut Vec<Wrench>),
+    /// Take it from a model whose rotors, effects on the rotors, rotor speeds and wind are
+    /// those of this one (see [`Effect::moves_rotor_wrench`]): the same numbers, not computed
+    /// again.
+    Reuse(&'a [Wrench]),
 }
 
 /// A contiguous piece of one log, prepared for prediction.
@@ -479,6 +503,37 @@ impl Segment {
     /// without the per-sample allocations and with the still-air body aerodynamics and the
     /// world up axis computed once per segment.
     pub fn predict_into(&self, model: &CorrectedModel, out: &mut [Vec<f64>; 6]) {
+        self.predict_with(model, out, Wrenches::Compute)
+    }
+
+    /// [`Segment::predict_into`], with the rotors' wrenches computed, kept or reused.
+    pub fn predict_with(
+        &self,
+        model: &CorrectedModel,
+        out: &mut [Vec<f64>; 6],
+        wrenches: Wrenches<'_>,
+    ) {
+        self.predict_parallel(model, out, wrenches, 1)
+    }
+
+    /// [`Segment::predict_with`] on `threads` threads, each taking a contiguous range of the
+    /// samples (every sample's prediction is independent of the others, so the numbers are
+    /// the same for any count).
+    pub fn predict_parallel(
+        &self,
+        model: &CorrectedModel,
+        out: &mut [Vec<f64>; 6],
+        wrenches: Wrenches<'_>,
+        threads: usize,
+    ) {
+        let n = self.len();
+        assert!(
+            out.iter().all(|c| c.len() == n),
+            "prediction buffers of another length"
+        );
+        if n == 0 {
+            return;
+        }
         let speeds = self.effective_speeds_flat(model);
         let airframe = &model.vehicle.airframe;
         let wind = model.wind_world_m_s;
@@ -488,14 +543,76 @@ impl Segment {
                     && *density == airframe.air_density_kg_m3
                     && *aerodynamics == airframe.aerodynamics =>
             {
-                Some(forces)
+                Some(forces.as_slice())
             }
             _ => None,
         };
+        let chunk = n.div_ceil(threads.clamp(1, 16));
+        let mut channels = out.each_mut().map(|c| c.chunks_mut(chunk));
+        let mut kept_store;
+        let mut store_chunks = match wrenches {
+            Wrenches::Store(kept) => {
+                kept.clear();
+                kept.resize(n, Wrench::default());
+                kept_store = Some(kept.chunks_mut(chunk));
+                None
+            }
+            Wrenches::Reuse(kept) => {
+                assert_eq!(kept.len(), n, "reused wrenches of another segment");
+                kept_store = None;
+                Some(kept.chunks(chunk))
+            }
+            Wrenches::Compute => {
+                kept_store = None;
+                None
+            }
+        };
+        let mut jobs = Vec::new();
+        for start in (0..n).step_by(chunk) {
+            let outs: [&mut [f64]; 6] = std::array::from_fn(|c| channels[c].next().unwrap());
+            let source = match (&mut kept_store, &mut store_chunks) {
+                (Some(store), _) => RangeWrenches::Store(store.next().unwrap()),
+                (None, Some(reuse)) => RangeWrenches::Reuse(reuse.next().unwrap()),
+                (None, None) => RangeWrenches::Compute,
+            };
+            jobs.push((start, outs, source));
+        }
+        let run = |(start, outs, source): (usize, [&mut [f64]; 6], RangeWrenches<'_>)| {
+            self.predict_range(model, &speeds, still_air, start, outs, source)
+        };
+        if jobs.len() == 1 {
+            jobs.into_iter().for_each(run);
+        } else {
+            std::thread::scope(|scope| {
+                let mut jobs = jobs.into_iter();
+                let first = jobs.next().unwrap();
+                let handles: Vec<_> = jobs.map(|job| scope.spawn(|| run(job))).collect();
+                run(first);
+                for h in handles {
+                    h.join().expect("a prediction worker panicked");
+                }
+            });
+        }
+    }
+
+    /// The predictions of the samples `start..start + out[0].len()` (see
+    /// [`Segment::predict_with`]).
+    fn predict_range(
+        &self,
+        model: &CorrectedModel,
+        speeds: &[f64],
+        still_air: Option<&[Vector3<f64>]>,
+        start: usize,
+        out: [&mut [f64]; 6],
+        mut wrenches: RangeWrenches<'_>,
+    ) {
+        let airframe = &model.vehicle.airframe;
+        let wind = model.wind_world_m_s;
         let m = self.rotors;
         let inertia = &airframe.inertia_kg_m2;
         let parasitic = &airframe.effects.parasitic_drag;
-        for k in 0..self.len() {
+        for i in 0..out[0].len() {
+            let k = start + i;
             let state = &self.states[k];
             let omega = state.angular_velocity_body_rad_s;
             let (airspeed_body, mut body_force) = match still_air {
@@ -520,23 +637,38 @@ impl Segment {
                         * airspeed_body[a];
                 }
             }
-            let environment = RotorEnvironment {
-                airspeed_body_m_s: airspeed_body,
-                angular_velocity_body_rad_s: omega,
-                height_m: state.position_m.z,
-                world_up_in_body: self.world_up_in_body[k],
+            let wrench = match &mut wrenches {
+                RangeWrenches::Reuse(kept) => kept[i],
+                _ => {
+                    let environment = RotorEnvironment {
+                        airspeed_body_m_s: airspeed_body,
+                        angular_velocity_body_rad_s: omega,
+                        height_m: state.position_m.z,
+                        world_up_in_body: self.world_up_in_body[k],
+                    };
+                    airframe.rotor_wrench(&speeds[k * m..(k + 1) * m], &environment)
+                }
             };
-            let wrench = airframe.rotor_wrench(&speeds[k * m..(k + 1) * m], &environment);
+            if let RangeWrenches::Store(kept) = &mut wrenches {
+                kept[i] = wrench;
+            }
             let force = wrench.force_n + body_force;
             let f = force / airframe.mass_kg + model.accel_bias_m_s2;
             let a =
                 airframe.inertia_inverse * (wrench.torque_n_m - omega.cross(&(inertia * omega)));
             for c in 0..3 {
-                out[c][k] = f[c];
-                out[c + 3][k] = a[c];
+                out[c][i] = f[c];
+                out[c + 3][i] = a[c];
             }
         }
     }
+}
+
+/// [`Wrenches`] for one range of samples.
+enum RangeWrenches<'a> {
+    Compute,
+    Store(&'a mut [Wrench]),
+    Reuse(&'a [Wrench]),
 }
 
 #[cfg(test)]

@@ -446,10 +446,6 @@ pub fn write(
                 .series(Series::new("after", &a.plot_time_s, &a.plot_after[c])),
             );
         }
-        plots.push((
-            "residual_before_after.png".to_string(),
-            before_after.save_png(&staging.join("residual_before_after.png"), 1100, 1400),
-        ));
         let index: Vec<f64> = (0..a.candidate_correlations.len())
             .map(|i| i as f64)
             .collect();
@@ -466,10 +462,17 @@ pub fn write(
                 ),
             );
         }
-        plots.push((
-            "candidate_correlations.png".to_string(),
-            correlations.save_png(&staging.join("candidate_correlations.png"), 1100, 1400),
-        ));
+        // The two figures are drawn and encoded at once (PNG encoding is most of writing).
+        let (first, second) = std::thread::scope(|scope| {
+            let second = scope.spawn(|| {
+                correlations.save_png(&staging.join("candidate_correlations.png"), 1100, 1400)
+            });
+            let first =
+                before_after.save_png(&staging.join("residual_before_after.png"), 1100, 1400);
+            (first, second.join().expect("the plot thread panicked"))
+        });
+        plots.push(("residual_before_after.png".to_string(), first));
+        plots.push(("candidate_correlations.png".to_string(), second));
         let mut md = to_markdown(a, &plots);
         let _ = writeln!(md, "\nCandidate index of the correlation plot:\n");
         for (i, (n, v)) in a.candidate_correlations.iter().enumerate() {

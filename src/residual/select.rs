@@ -66,22 +66,55 @@ impl Design {
     }
 
     fn update_gram(&mut self) {
-        // Column by column (the matrix is column-major), the upper triangle only.
+        // Column by column (the matrix is column-major), the upper triangle only; the
+        // columns `i` are shared out between two threads (each entry is the same dot product
+        // whichever thread computes it).
         let (n, p) = (self.x.nrows(), self.x.ncols());
         let w = self.weights.as_slice();
         let data = self.x.as_slice();
+        let y = self.y.as_slice();
         let column = |j: usize| &data[j * n..(j + 1) * n];
-        let mut weighted = vec![0.0; n];
-        for i in 0..p {
+        let row_of = |i: usize, weighted: &mut Vec<f64>| -> (Vec<f64>, f64) {
             for ((o, x), w) in weighted.iter_mut().zip(column(i)).zip(w) {
                 *o = x * w;
             }
-            for j in i..p {
-                let v: f64 = weighted.iter().zip(column(j)).map(|(a, b)| a * b).sum();
+            let entries = (i..p)
+                .map(|j| weighted.iter().zip(column(j)).map(|(a, b)| a * b).sum())
+                .collect();
+            (entries, weighted.iter().zip(y).map(|(a, b)| a * b).sum())
+        };
+        let rows_of = |indices: Vec<usize>| -> Vec<(usize, (Vec<f64>, f64))> {
+            let mut weighted = vec![0.0; n];
+            indices
+                .into_iter()
+                .map(|i| (i, row_of(i, &mut weighted)))
+                .collect()
+        };
+        // Row i has p - i entries: each thread takes pairs (i, p - 1 - i), in turn.
+        let (mut mine, mut theirs) = (Vec::new(), Vec::new());
+        for i in 0..p.div_ceil(2) {
+            let part = if i % 2 == 0 { &mut mine } else { &mut theirs };
+            part.push(i);
+            if p - 1 - i != i {
+                part.push(p - 1 - i);
+            }
+        }
+        let rows: Vec<(usize, (Vec<f64>, f64))> = if n * p * p < 1 << 22 {
+            rows_of((0..p).collect())
+        } else {
+            std::thread::scope(|scope| {
+                let other = scope.spawn(|| rows_of(theirs));
+                let mut rows = rows_of(mine);
+                rows.extend(other.join().expect("a Gram worker panicked"));
+                rows
+            })
+        };
+        for (i, (entries, xty)) in rows {
+            for (j, v) in (i..p).zip(entries) {
                 self.gram[(i, j)] = v;
                 self.gram[(j, i)] = v;
             }
-            self.xty[i] = weighted.iter().zip(self.y.iter()).map(|(a, b)| a * b).sum();
+            self.xty[i] = xty;
         }
         self.yty = self
             .y

@@ -61,27 +61,36 @@ impl ZeroPhaseLowPass {
             x.iter_mut().for_each(|c| self.apply(c));
             return;
         }
-        fn run<const K: usize>(
+        // Sample-major copy: iterators over it carry no index checks, and the K recursions
+        // of a sample sit side by side.
+        let mut buffer: Vec<[f64; K]> = (0..n).map(|k| std::array::from_fn(|c| x[c][k])).collect();
+        fn pass<'a, const K: usize>(
             b: [f64; 3],
             a: [f64; 3],
-            x: &mut [Vec<f64>; K],
-            order: impl Iterator<Item = usize>,
-            first: usize,
+            samples: impl Iterator<Item = &'a mut [f64; K]>,
+            first: [f64; K],
         ) {
-            let mut z1: [f64; K] = std::array::from_fn(|c| x[c][first] - b[0] * x[c][first]);
-            let mut z2: [f64; K] = std::array::from_fn(|c| b[2] * x[c][first] - a[2] * x[c][first]);
-            for k in order {
+            let mut z1: [f64; K] = std::array::from_fn(|c| first[c] - b[0] * first[c]);
+            let mut z2: [f64; K] = std::array::from_fn(|c| b[2] * first[c] - a[2] * first[c]);
+            for v in samples {
                 for c in 0..K {
-                    let input = x[c][k];
+                    let input = v[c];
                     let output = b[0] * input + z1[c];
                     z1[c] = b[1] * input - a[1] * output + z2[c];
                     z2[c] = b[2] * input - a[2] * output;
-                    x[c][k] = output;
+                    v[c] = output;
                 }
             }
         }
-        run(self.b, self.a, x, 0..n, 0);
-        run(self.b, self.a, x, (0..n).rev(), n - 1);
+        let first = buffer[0];
+        pass(self.b, self.a, buffer.iter_mut(), first);
+        let last = buffer[n - 1];
+        pass(self.b, self.a, buffer.iter_mut().rev(), last);
+        for (k, v) in buffer.iter().enumerate() {
+            for c in 0..K {
+                x[c][k] = v[c];
+            }
+        }
     }
 
     /// L2 norm of the filter's impulse response (noise gain for white noise).
