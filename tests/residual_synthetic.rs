@@ -253,3 +253,8 @@ fn null_logs_are_refused() {
         }
     }
 }
+
+#[test]
+fn crazyflie_thrust_imbalance() {
+    check(CF, quad_excitation(), &[Effect::ThrustImbalance]);
+}

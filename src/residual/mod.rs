@@ -1219,12 +1219,29 @@ pub fn analyse(
         };
         let mut group = vec![best];
         for other in passing.iter().skip(1) {
+            if other.effect == best {
+                continue;
+            }
             let (best_columns, other_columns) = (columns_of(best), columns_of(other.effect));
             let rho = design_fit.canonical_correlation(&best_columns, &other_columns, &current);
             if rho <= options.collinearity_threshold || adds(&best_columns, &other_columns) {
                 continue;
             }
-            if !adds(&other_columns, &best_columns) && other_columns.len() != best_columns.len() {
+            let other_adds = adds(&other_columns, &best_columns);
+            if other_adds && group.len() == 1 {
+                // The other explains all that the best does (the best adds nothing on top of
+                // it) and significantly more: it encompasses the best, and is taken instead
+                // (e.g. a per-rotor thrust imbalance against a centre-of-mass offset, whose
+                // torque is the imbalance's at equal rotor speeds).
+                nested_notes.push(format!(
+                    "{} and {} are collinear (canonical correlation {rho:.3}); {} adds nothing significant on top of {}, which adds significantly on top of it, so {} is taken",
+                    best.name(), other.effect.name(), best.name(), other.effect.name(), other.effect.name()
+                ));
+                best = other.effect;
+                group[0] = best;
+                continue;
+            }
+            if !other_adds && other_columns.len() != best_columns.len() {
                 let smaller = if other_columns.len() < best_columns.len() {
                     other.effect
                 } else {
@@ -1236,6 +1253,9 @@ pub fn analyse(
                     best.name(), other.effect.name(), larger.name(), smaller.name()
                 ));
                 best = smaller;
+                if group.len() == 1 {
+                    group[0] = best;
+                }
                 continue;
             }
             group.push(other.effect);
@@ -1628,9 +1648,10 @@ const MAX_MOTOR_LAG_S: f64 = 0.3;
 /// below 2 m/s^2).
 fn plausible(effect: Effect, values: &[f64]) -> bool {
     match effect {
-        Effect::ThrustCoefficientError | Effect::MassError | Effect::InertiaError => {
-            values.iter().all(|v| (-0.5..=1.0).contains(v))
-        }
+        Effect::ThrustCoefficientError
+        | Effect::MassError
+        | Effect::InertiaError
+        | Effect::ThrustImbalance => values.iter().all(|v| (-0.5..=1.0).contains(v)),
         Effect::CgOffset => values.iter().all(|v| v.abs() <= 0.05),
         Effect::Wind => values.iter().map(|v| v * v).sum::<f64>().sqrt() <= 20.0,
         Effect::ImuBias => values.iter().all(|v| v.abs() <= 2.0),

@@ -37,6 +37,7 @@ pub enum Effect {
     ImuBias,
     MotorLag,
     BatterySag,
+    ThrustImbalance,
 }
 
 /// What sign the physics allows for an effect's coefficients.
@@ -51,10 +52,14 @@ pub enum ExpectedSign {
 }
 
 /// Number of coefficients of the whole library.
-pub const PARAMETER_COUNT: usize = 24;
+pub const PARAMETER_COUNT: usize = 24 + MAX_IMBALANCE_ROTORS;
+
+/// Rotors a `thrust_imbalance` candidate covers (one relative thrust error each); the
+/// coefficients of rotors an airframe does not have are never excited and drop out.
+pub const MAX_IMBALANCE_ROTORS: usize = 8;
 
 impl Effect {
-    pub const ALL: [Effect; 13] = [
+    pub const ALL: [Effect; 14] = [
         Effect::RotorDrag,
         Effect::InducedInflow,
         Effect::AdvanceRatio,
@@ -68,6 +73,7 @@ impl Effect {
         Effect::ImuBias,
         Effect::MotorLag,
         Effect::BatterySag,
+        Effect::ThrustImbalance,
     ];
 
     pub fn name(self) -> &'static str {
@@ -85,6 +91,7 @@ impl Effect {
             Effect::ImuBias => "imu_bias",
             Effect::MotorLag => "motor_lag",
             Effect::BatterySag => "battery_sag",
+            Effect::ThrustImbalance => "thrust_imbalance",
         }
     }
 
@@ -118,9 +125,11 @@ impl Effect {
                 other,
                 MassError | InertiaError | CgOffset | Wind | MotorLag | BatterySag
             ),
-            InducedInflow | AdvanceRatio | GroundEffect | ThrustCoefficientError => {
-                !matches!(other, RotorDrag | ParasiticDrag)
-            }
+            InducedInflow
+            | AdvanceRatio
+            | GroundEffect
+            | ThrustCoefficientError
+            | ThrustImbalance => !matches!(other, RotorDrag | ParasiticDrag),
             _ => true,
         }
     }
@@ -145,6 +154,16 @@ impl Effect {
             Effect::ImuBias => &["accel_x_m_s2", "accel_y_m_s2", "accel_z_m_s2"],
             Effect::MotorLag => &["time_constant_s"],
             Effect::BatterySag => &["speed_per_relative_voltage"],
+            Effect::ThrustImbalance => &[
+                "rotor_1_relative_error",
+                "rotor_2_relative_error",
+                "rotor_3_relative_error",
+                "rotor_4_relative_error",
+                "rotor_5_relative_error",
+                "rotor_6_relative_error",
+                "rotor_7_relative_error",
+                "rotor_8_relative_error",
+            ],
         }
     }
 
@@ -164,6 +183,7 @@ impl Effect {
             Effect::ImuBias => 19,
             Effect::MotorLag => 22,
             Effect::BatterySag => 23,
+            Effect::ThrustImbalance => 24,
         };
         start..start + self.coefficient_names().len()
     }
@@ -181,6 +201,7 @@ impl Effect {
             Effect::ImuBias => 0.1,
             Effect::MotorLag => 2e-3,
             Effect::BatterySag => 0.1,
+            Effect::ThrustImbalance => 0.01,
         }
     }
 
@@ -225,6 +246,7 @@ impl Effect {
             Effect::ImuBias => "constant accelerometer offset (effects.imu_bias.accel_bias_m_s2)",
             Effect::MotorLag => "logged rotor speed leads the true one by a first-order lag tau (motor.motor_inertia_kg_m2)",
             Effect::BatterySag => "rotor speed scales with (1 + k (vbat - vref)/vref): speeds derived at a nominal voltage",
+            Effect::ThrustImbalance => "rotor i's b scaled by (1 + e_i): propellers and motors that differ (rotor.thrust_coefficient_n_s2 per rotor)",
         }
     }
 }
@@ -286,8 +308,11 @@ pub fn corrected_model(base: &Airframe, theta: &[f64; PARAMETER_COUNT]) -> Corre
         &mut e.ground_effect.coefficient,
         theta[7],
     );
-    for rotor in &mut airframe.rotors {
+    for (i, rotor) in airframe.rotors.iter_mut().enumerate() {
         rotor.thrust_coefficient_n_s2 *= 1.0 + theta[8];
+        if let Some(e) = theta[24..].get(i) {
+            rotor.thrust_coefficient_n_s2 *= 1.0 + e;
+        }
         rotor.position_m -= Vector3::new(theta[13], theta[14], theta[15]);
     }
     airframe.mass_kg *= 1.0 + theta[9];

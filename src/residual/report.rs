@@ -95,6 +95,14 @@ pub fn corrected_preset(
                 }
                 note_source(&mut out, "propeller.thrust_coefficient_n_s2");
             }
+            Effect::ThrustImbalance => {
+                let b = out.propeller.thrust_coefficient_n_s2;
+                for (rotor, e) in out.rotors.iter_mut().zip(v) {
+                    let own = rotor.thrust_coefficient_n_s2.unwrap_or(b);
+                    rotor.thrust_coefficient_n_s2 = Some(own * (1.0 + e));
+                }
+                note_source(&mut out, "rotor.thrust_coefficient_n_s2");
+            }
             Effect::MassError => {
                 out.body.mass_kg *= 1.0 + v[0];
                 note_source(&mut out, "body.mass_kg");

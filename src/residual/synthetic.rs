@@ -176,6 +176,20 @@ impl Scenario {
                 self.hidden_motor_lag_s = 0.03;
                 vec![0.03]
             }
+            Effect::ThrustImbalance => {
+                // One propeller 6 % weaker, another 4 % stronger: the thrust-stand spread of
+                // small propellers.
+                let b = t.propeller.thrust_coefficient_n_s2;
+                let errors = [-0.06, 0.0, 0.04, 0.0];
+                let mut values = vec![0.0; super::model::MAX_IMBALANCE_ROTORS];
+                for (i, rotor) in t.rotors.iter_mut().enumerate().take(errors.len()) {
+                    let own = rotor.thrust_coefficient_n_s2.unwrap_or(b);
+                    rotor.thrust_coefficient_n_s2 = Some(own * (1.0 + errors[i]));
+                    values[i] = errors[i];
+                }
+                values.truncate(t.rotors.len().min(values.len()));
+                values
+            }
             Effect::BatterySag => {
                 self.hidden_battery_sag = 1.0;
                 self.log_vbat = true;
