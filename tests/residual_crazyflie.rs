@@ -153,5 +153,29 @@ fn brushed_flights_fit_on_some_report_on_others() {
             .sum::<f64>()
     };
     assert!(total(&a.after.rmse) < total(&a.before.rmse));
+    // The published work on these vehicles: horizontal drag linear in the body velocity times
+    // the rotor speed (rotor drag). The data must show it: selected, positive, and the
+    // held-out horizontal specific-force error well below the declared model's; a direct
+    // per-flight regression of acc.x, acc.y on -sum(W) v_body / m (no model, the four flights
+    // alone) gives 1.6-1.9e-6 kg, which the interval must be near.
+    let drag = a
+        .selected
+        .iter()
+        .find(|s| s.effect == multirotor::residual::model::Effect::RotorDrag)
+        .expect("rotor_drag selected on the brushed flights");
+    let (_, lo, hi) = drag.ci95[0];
+    assert!(
+        lo > 0.5e-6 && hi < 3e-6 && hi > 1.2e-6,
+        "rotor_drag [{lo}, {hi}]"
+    );
+    for c in 0..2 {
+        assert!(
+            a.after.rmse[c] < 0.7 * a.before.rmse[c],
+            "{}: {} -> {}",
+            CHANNELS[c],
+            a.before.rmse[c],
+            a.after.rmse[c]
+        );
+    }
     let _ = std::fs::remove_dir_all(out);
 }

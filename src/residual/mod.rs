@@ -1340,11 +1340,17 @@ pub fn analyse(
                 weakest = Some((effect, f));
             }
         }
-        let Some((drop, _)) = weakest else { break };
+        let Some((drop, f_drop)) = weakest else { break };
         selected_effects.retain(|e| *e != drop);
+        let why = if f_drop == f64::NEG_INFINITY {
+            "its refined coefficients left the physical range".to_string()
+        } else {
+            format!("partial F = {f_drop:.2} or BIC no longer supports it")
+        };
         nested_notes.push(format!(
-            "{} was taken at an earlier step but is redundant or unphysical once the others are in and refined (backward check): dropped",
-            drop.name()
+            "{} was taken at an earlier step but is redundant or unphysical once the others are in and refined (backward check: {why}; refined coefficients {:?}): dropped",
+            drop.name(),
+            theta[drop.range()].iter().map(|v| format!("{v:.4e}")).collect::<Vec<_>>()
         ));
         for index in drop.range() {
             theta[index] = 0.0;
