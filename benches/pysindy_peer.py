@@ -20,13 +20,17 @@ scale = np.linalg.norm(x, axis=0)
 scale[scale == 0] = 1.0
 xs = x / scale
 opt = ps.STLSQ(threshold=0.05, alpha=0.0, max_iter=20)
-best = float("inf")
-for _ in range(5):
+times = []
+for _ in range(7):
     t = time.perf_counter()
     opt.fit(xs, y.reshape(-1, 1))
-    best = min(best, time.perf_counter() - t)
+    times.append(time.perf_counter() - t)
+times.sort()
 coef = opt.coef_.ravel() / scale
-print(f"rows {x.shape[0]} columns {x.shape[1]}; STLSQ fit {best:.6f} s (best of 5)")
+print(
+    f"rows {x.shape[0]} columns {x.shape[1]}; STLSQ fit median {times[3]:.6f} s "
+    f"(p25-p75 {times[2]:.6f}-{times[5]:.6f}, min {times[0]:.6f}, 7 runs)"
+)
 for n, c in zip(names, coef):
     if c != 0.0:
         print(f"  {n}: {c:.4e}")

@@ -62,16 +62,22 @@ fn main() {
         );
         return;
     }
-    // The machine is shared: the best of a few runs, and the CPU time (all threads), which
-    // other load inflates less than the wall time.
-    let mut analysed = f64::INFINITY;
-    let mut cpu = f64::INFINITY;
+    // The machine is shared: the median and spread of several runs (`RESIDUAL_BENCH_RUNS`,
+    // default 7), and the CPU time (all threads), which other load inflates less than the
+    // wall time.
+    let runs: usize = std::env::var("RESIDUAL_BENCH_RUNS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(7)
+        .max(1);
+    let mut walls = Vec::new();
+    let mut cpus = Vec::new();
     let mut analysis = None;
-    for _ in 0..3 {
+    for _ in 0..runs {
         let (t2, c2) = (Instant::now(), cpu_time_s());
         analysis = Some(analyse(&declared, &[log.clone()], &[], &options).unwrap());
-        analysed = analysed.min(t2.elapsed().as_secs_f64());
-        cpu = cpu.min(cpu_time_s() - c2);
+        walls.push(t2.elapsed().as_secs_f64());
+        cpus.push(cpu_time_s() - c2);
     }
     let analysis = analysis.unwrap();
     let single = Options {
@@ -113,9 +119,10 @@ fn main() {
     }
     println!("samples: {}", log.len());
     println!("simulate: {generated:.3} s, read CSV: {read:.3} s");
+    let (w, c) = (spread(&mut walls), spread(&mut cpus));
     println!(
-        "analyse (whole pipeline, fit + held-out, report data): {analysed:.3} s wall (best of 3, {} threads), {cpu:.3} s CPU",
-        options.threads
+        "analyse (whole pipeline, fit + held-out, report data), {runs} runs, {} threads: wall median {:.3} s (p25-p75 {:.3}-{:.3}, min {:.3}), CPU median {:.3} s (p25-p75 {:.3}-{:.3})",
+        options.threads, w.1, w.0, w.2, w.3, c.1, c.0, c.2
     );
     println!("analyse, one thread: {analysed_1:.3} s wall, {cpu_1:.3} s CPU");
     println!("read CSV + analyse: {end_to_end:.3} s wall");
@@ -132,6 +139,13 @@ fn main() {
         "regression written to {}",
         dir.join("regression.csv").display()
     );
+}
+
+/// (p25, median, p75, min) of the samples.
+fn spread(v: &mut [f64]) -> (f64, f64, f64, f64) {
+    v.sort_by(f64::total_cmp);
+    let q = |p: f64| v[((p * (v.len() - 1) as f64).round() as usize).min(v.len() - 1)];
+    (q(0.25), q(0.5), q(0.75), v[0])
 }
 
 /// CPU time of the process so far (user + system, every thread), from /proc/self/stat.

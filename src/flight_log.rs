@@ -336,10 +336,8 @@ impl FlightLog {
             let (mut position, mut i) = (0, 0);
             // Lines as `str::lines` cuts them (the '\r' of "\r\n" goes with the trim).
             while position < bytes.len() {
-                let end = bytes[position..]
-                    .iter()
-                    .position(|b| *b == b'\n')
-                    .map_or(bytes.len(), |e| position + e);
+                let end =
+                    memchr::memchr(b'\n', &bytes[position..]).map_or(bytes.len(), |e| position + e);
                 let line = &part[position..end];
                 let line_number = first_line + i;
                 position = end + 1;
@@ -352,10 +350,8 @@ impl FlightLog {
                 let mut cells = 0;
                 let (mut column, mut cell_start) = (0, 0);
                 let line_bytes = trimmed.as_bytes();
-                for j in 0..=line_bytes.len() {
-                    if j < line_bytes.len() && line_bytes[j] != b',' {
-                        continue;
-                    }
+                let ends = memchr::memchr_iter(b',', line_bytes).chain([line_bytes.len()]);
+                for j in ends {
                     cells = column + 1;
                     if column > last_column {
                         break;
@@ -418,7 +414,7 @@ impl FlightLog {
             }
             let piece = &text_body[start..end];
             parts.push((piece, line));
-            line += piece.bytes().filter(|b| *b == b'\n').count();
+            line += memchr::memchr_iter(b'\n', piece.as_bytes()).count();
             start = end;
         }
         let results: Vec<(Vec<f64>, Option<usize>, Option<LogError>)> = if parts.len() == 1 {

@@ -1042,7 +1042,7 @@ pub fn analyse(
         if effect == Effect::MotorLag {
             continue; // dynamic: searched separately
         }
-        for index in effect.range() {
+        for index in effect.coefficients_for(base.rotor_count()) {
             candidate_coefficients.push((effect, index));
         }
     }
@@ -1883,18 +1883,23 @@ pub fn first_step_regression(
         .candidates
         .iter()
         .filter(|e| !matches!(e, Effect::MotorLag | Effect::BatterySag))
-        .flat_map(|e| e.range().map(move |i| (*e, i)))
+        .flat_map(|e| e.coefficients_for(base.rotor_count()).map(move |i| (*e, i)))
         .collect();
     let cols = columns(&fit, &base, &zero, &coefficients, &floor, options.threads);
-    let names = coefficients
-        .iter()
-        .map(|(e, i)| {
-            format!(
+    // Columns the airframe cannot excite (the imbalance of rotors it does not have) are
+    // exactly zero: left out, as the analysis leaves them out.
+    let (cols, names): (Vec<Vec<f64>>, Vec<String>) = cols
+        .into_iter()
+        .zip(&coefficients)
+        .filter(|(c, _)| c.iter().any(|v| *v != 0.0))
+        .map(|(c, (e, i))| {
+            let name = format!(
                 "{}.{}",
                 e.name(),
                 e.coefficient_names()[i - e.range().start]
-            )
+            );
+            (c, name)
         })
-        .collect();
+        .unzip();
     Ok((cols, fit.residual(&declared, &floor), names))
 }

@@ -188,6 +188,18 @@ impl Effect {
         start..start + self.coefficient_names().len()
     }
 
+    /// The coefficients of [`Effect::range`] an airframe with `rotors` rotors has: all but the
+    /// imbalance of rotors it does not have (their columns are exactly zero, so they are not
+    /// computed).
+    pub fn coefficients_for(self, rotors: usize) -> std::ops::Range<usize> {
+        let range = self.range();
+        if self == Effect::ThrustImbalance {
+            range.start..range.start + rotors.min(MAX_IMBALANCE_ROTORS)
+        } else {
+            range
+        }
+    }
+
     /// Step for the derivative of the predictions (a typical size of the coefficient).
     pub fn step(self) -> f64 {
         match self {
