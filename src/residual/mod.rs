@@ -180,8 +180,12 @@ pub struct Analysis {
     /// The data showed the declared spin directions reversed; the analysis flipped them.
     pub spins_reversed: bool,
     pub cross_correlations: Vec<(String, String, f64)>,
+    /// Held-out error of the declared and the corrected model.
     pub before: Metrics,
     pub after: Metrics,
+    /// The same on the fitting segments.
+    pub fit_before: Metrics,
+    pub fit_after: Metrics,
     pub theta: [f64; model::PARAMETER_COUNT],
     pub corrected_preset: Preset,
     pub corrected_notes: Vec<String>,
@@ -1456,6 +1460,13 @@ pub fn analyse(
     let before = metrics(&heldout, &declared, &heldout.declared_filtered, options);
     let after_predicted = heldout.predictions_with(&after_model, None, None, options.threads);
     let after = metrics(&heldout, &after_model, &after_predicted, options);
+    let fit_before = metrics(&fit, &declared, &fit.declared_filtered, options);
+    let fit_after = metrics(
+        &fit,
+        &after_model,
+        &fit.predictions_with(&after_model, None, None, options.threads),
+        options,
+    );
 
     let refused = selected.is_empty();
     let weighted_rms: f64 =
@@ -1535,6 +1546,8 @@ pub fn analyse(
         cross_correlations: cross,
         before,
         after,
+        fit_before,
+        fit_after,
         theta,
         corrected_preset,
         corrected_notes,

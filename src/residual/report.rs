@@ -268,6 +268,7 @@ pub fn to_json(a: &Analysis) -> Value {
         "rows": {"fit": a.fit_rows, "heldout": a.heldout_rows, "decimation": a.decimation, "cutoff_hz": a.cutoff_hz},
         "noise_floor": channel_object(&a.noise_floor),
         "heldout": {"before": metrics_json(&a.before), "after": metrics_json(&a.after)},
+        "fit": {"before": metrics_json(&a.fit_before), "after": metrics_json(&a.fit_after)},
         "largest_cross_correlations": a.cross_correlations.iter().map(|(n, c, r)| json!({"candidate": n, "channel": c, "r": r})).collect::<Vec<_>>(),
         "outliers": {"rotor_samples_replaced": a.rotor_outliers, "measurement_samples_replaced": a.residual_outliers, "rows_downweighted_huber": a.robust_downweighted},
         "corrected_preset": "corrected_preset.toml",
@@ -380,6 +381,19 @@ pub fn to_markdown(a: &Analysis, plots: &[(String, Result<(), String>)]) -> Stri
         "0.25 s", a.before.simulation_windows, a.before.simulation_velocity_rmse_m_s, a.after.simulation_velocity_rmse_m_s,
         a.before.simulation_rate_rmse_rad_s, a.after.simulation_rate_rmse_rad_s
     );
+    let _ = writeln!(md, "Fitting segments (the coefficients were fitted on them, so this is not a validation):\n\n| channel | RMSE before | RMSE after | fit % before | fit % after |\n|---|---|---|---|---|");
+    for c in 0..6 {
+        let _ = writeln!(
+            md,
+            "| {} | {:.4} | {:.4} | {:.1} | {:.1} |",
+            CHANNELS[c],
+            a.fit_before.rmse[c],
+            a.fit_after.rmse[c],
+            a.fit_before.fit_percent[c],
+            a.fit_after.fit_percent[c]
+        );
+    }
+    md.push('\n');
     let _ = writeln!(md, "## All candidates (at the step each was last tried)\n\n| effect | passed | F | p | dBIC | held-out RSS fall | why not |\n|---|---|---|---|---|---|---|");
     for v in &a.verdicts {
         let _ = writeln!(
