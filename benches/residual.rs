@@ -23,7 +23,12 @@ fn main() {
         },
         7,
     );
-    scenario.duration_s = 200.0;
+    // `RESIDUAL_BENCH_SAMPLES` (default 10^5) sets the log's length at 500 Hz.
+    let samples: usize = std::env::var("RESIDUAL_BENCH_SAMPLES")
+        .ok()
+        .and_then(|v| v.parse::<f64>().ok())
+        .map_or(100_000, |v| v as usize);
+    scenario.duration_s = samples as f64 / scenario.rate_hz;
     scenario.hide(Effect::RotorDrag);
     let t0 = Instant::now();
     let log = scenario.generate().unwrap();
@@ -32,6 +37,15 @@ fn main() {
     let t1 = Instant::now();
     let log = FlightLog::parse(&text, "bench.csv", None).unwrap();
     let read = t1.elapsed().as_secs_f64();
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/residual-bench");
+    std::fs::create_dir_all(&dir).unwrap();
+    let log_path = dir.join(format!("log-{samples}.csv"));
+    std::fs::write(&log_path, &text).unwrap();
+    // `RESIDUAL_BENCH_WRITE_ONLY=1`: write the log (for profiling the command) and stop.
+    if std::env::var_os("RESIDUAL_BENCH_WRITE_ONLY").is_some() {
+        println!("log written to {}", log_path.display());
+        return;
+    }
     let options = Options::default();
     // For profiling: `RESIDUAL_BENCH_REPEAT=N` runs the analysis N times and stops.
     if let Some(n) = std::env::var("RESIDUAL_BENCH_REPEAT")
@@ -48,16 +62,22 @@ fn main() {
         );
         return;
     }
-    // The machine is shared: the best of a few runs, and the CPU time (all threads), which
-    // other load inflates less than the wall time.
-    let mut analysed = f64::INFINITY;
-    let mut cpu = f64::INFINITY;
+    // The machine is shared: the median and spread of several runs (`RESIDUAL_BENCH_RUNS`,
+    // default 7), and the CPU time (all threads), which other load inflates less than the
+    // wall time.
+    let runs: usize = std::env::var("RESIDUAL_BENCH_RUNS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(7)
+        .max(1);
+    let mut walls = Vec::new();
+    let mut cpus = Vec::new();
     let mut analysis = None;
-    for _ in 0..3 {
+    for _ in 0..runs {
         let (t2, c2) = (Instant::now(), cpu_time_s());
         analysis = Some(analyse(&declared, &[log.clone()], &[], &options).unwrap());
-        analysed = analysed.min(t2.elapsed().as_secs_f64());
-        cpu = cpu.min(cpu_time_s() - c2);
+        walls.push(t2.elapsed().as_secs_f64());
+        cpus.push(cpu_time_s() - c2);
     }
     let analysis = analysis.unwrap();
     let single = Options {
@@ -88,8 +108,6 @@ fn main() {
         solves += 1;
     }
     let solve = t4.elapsed().as_secs_f64() / solves as f64;
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/residual-bench");
-    std::fs::create_dir_all(&dir).unwrap();
     let mut f = std::io::BufWriter::new(std::fs::File::create(dir.join("regression.csv")).unwrap());
     writeln!(f, "y,{}", names.join(",")).unwrap();
     for i in 0..y.len() {
@@ -101,9 +119,10 @@ fn main() {
     }
     println!("samples: {}", log.len());
     println!("simulate: {generated:.3} s, read CSV: {read:.3} s");
+    let (w, c) = (spread(&mut walls), spread(&mut cpus));
     println!(
-        "analyse (whole pipeline, fit + held-out, report data): {analysed:.3} s wall (best of 3, {} threads), {cpu:.3} s CPU",
-        options.threads
+        "analyse (whole pipeline, fit + held-out, report data), {runs} runs, {} threads: wall median {:.3} s (p25-p75 {:.3}-{:.3}, min {:.3}), CPU median {:.3} s (p25-p75 {:.3}-{:.3})",
+        options.threads, w.1, w.0, w.2, w.3, c.1, c.0, c.2
     );
     println!("analyse, one thread: {analysed_1:.3} s wall, {cpu_1:.3} s CPU");
     println!("read CSV + analyse: {end_to_end:.3} s wall");
@@ -120,6 +139,13 @@ fn main() {
         "regression written to {}",
         dir.join("regression.csv").display()
     );
+}
+
+/// (p25, median, p75, min) of the samples.
+fn spread(v: &mut [f64]) -> (f64, f64, f64, f64) {
+    v.sort_by(f64::total_cmp);
+    let q = |p: f64| v[((p * (v.len() - 1) as f64).round() as usize).min(v.len() - 1)];
+    (q(0.25), q(0.5), q(0.75), v[0])
 }
 
 /// CPU time of the process so far (user + system, every thread), from /proc/self/stat.

@@ -95,6 +95,14 @@ pub fn corrected_preset(
                 }
                 note_source(&mut out, "propeller.thrust_coefficient_n_s2");
             }
+            Effect::ThrustImbalance => {
+                let b = out.propeller.thrust_coefficient_n_s2;
+                for (rotor, e) in out.rotors.iter_mut().zip(v) {
+                    let own = rotor.thrust_coefficient_n_s2.unwrap_or(b);
+                    rotor.thrust_coefficient_n_s2 = Some(own * (1.0 + e));
+                }
+                note_source(&mut out, "rotor.thrust_coefficient_n_s2");
+            }
             Effect::MassError => {
                 out.body.mass_kg *= 1.0 + v[0];
                 note_source(&mut out, "body.mass_kg");
@@ -260,6 +268,7 @@ pub fn to_json(a: &Analysis) -> Value {
         "rows": {"fit": a.fit_rows, "heldout": a.heldout_rows, "decimation": a.decimation, "cutoff_hz": a.cutoff_hz},
         "noise_floor": channel_object(&a.noise_floor),
         "heldout": {"before": metrics_json(&a.before), "after": metrics_json(&a.after)},
+        "fit": {"before": metrics_json(&a.fit_before), "after": metrics_json(&a.fit_after)},
         "largest_cross_correlations": a.cross_correlations.iter().map(|(n, c, r)| json!({"candidate": n, "channel": c, "r": r})).collect::<Vec<_>>(),
         "outliers": {"rotor_samples_replaced": a.rotor_outliers, "measurement_samples_replaced": a.residual_outliers, "rows_downweighted_huber": a.robust_downweighted},
         "corrected_preset": "corrected_preset.toml",
@@ -372,6 +381,19 @@ pub fn to_markdown(a: &Analysis, plots: &[(String, Result<(), String>)]) -> Stri
         "0.25 s", a.before.simulation_windows, a.before.simulation_velocity_rmse_m_s, a.after.simulation_velocity_rmse_m_s,
         a.before.simulation_rate_rmse_rad_s, a.after.simulation_rate_rmse_rad_s
     );
+    let _ = writeln!(md, "Fitting segments (the coefficients were fitted on them, so this is not a validation):\n\n| channel | RMSE before | RMSE after | fit % before | fit % after |\n|---|---|---|---|---|");
+    for c in 0..6 {
+        let _ = writeln!(
+            md,
+            "| {} | {:.4} | {:.4} | {:.1} | {:.1} |",
+            CHANNELS[c],
+            a.fit_before.rmse[c],
+            a.fit_after.rmse[c],
+            a.fit_before.fit_percent[c],
+            a.fit_after.fit_percent[c]
+        );
+    }
+    md.push('\n');
     let _ = writeln!(md, "## All candidates (at the step each was last tried)\n\n| effect | passed | F | p | dBIC | held-out RSS fall | why not |\n|---|---|---|---|---|---|---|");
     for v in &a.verdicts {
         let _ = writeln!(
@@ -446,10 +468,6 @@ pub fn write(
                 .series(Series::new("after", &a.plot_time_s, &a.plot_after[c])),
             );
         }
-        plots.push((
-            "residual_before_after.png".to_string(),
-            before_after.save_png(&staging.join("residual_before_after.png"), 1100, 1400),
-        ));
         let index: Vec<f64> = (0..a.candidate_correlations.len())
             .map(|i| i as f64)
             .collect();
@@ -466,10 +484,17 @@ pub fn write(
                 ),
             );
         }
-        plots.push((
-            "candidate_correlations.png".to_string(),
-            correlations.save_png(&staging.join("candidate_correlations.png"), 1100, 1400),
-        ));
+        // The two figures are drawn and encoded at once (PNG encoding is most of writing).
+        let (first, second) = std::thread::scope(|scope| {
+            let second = scope.spawn(|| {
+                correlations.save_png(&staging.join("candidate_correlations.png"), 1100, 1400)
+            });
+            let first =
+                before_after.save_png(&staging.join("residual_before_after.png"), 1100, 1400);
+            (first, second.join().expect("the plot thread panicked"))
+        });
+        plots.push(("residual_before_after.png".to_string(), first));
+        plots.push(("candidate_correlations.png".to_string(), second));
         let mut md = to_markdown(a, &plots);
         let _ = writeln!(md, "\nCandidate index of the correlation plot:\n");
         for (i, (n, v)) in a.candidate_correlations.iter().enumerate() {
