@@ -132,6 +132,50 @@ unsafe fn early_log(functions: *const Fmi2CallbackFunctions, name: *const c_char
     }
 }
 
+/// The file name, without extension, of the shared library this code was loaded from
+/// (`Motor` for `.../binaries/linux64/Motor.so`), found once with `dladdr`; `None` when it
+/// cannot be told (not unix, or linked into an executable, whose name names no model then).
+/// FMI 2.0 names an FMU's binary after its modelIdentifier, so this is the model a host most
+/// likely instantiates: [`Registry::find_guid`] builds that definition first.
+fn own_file_stem() -> Option<&'static str> {
+    static STEM: std::sync::OnceLock<Option<String>> = std::sync::OnceLock::new();
+    STEM.get_or_init(|| {
+        #[cfg(unix)]
+        {
+            #[repr(C)]
+            struct DlInfo {
+                fname: *const c_char,
+                fbase: *mut c_void,
+                sname: *const c_char,
+                saddr: *mut c_void,
+            }
+            extern "C" {
+                fn dladdr(address: *const c_void, info: *mut DlInfo) -> c_int;
+            }
+            let mut info = DlInfo {
+                fname: std::ptr::null(),
+                fbase: std::ptr::null_mut(),
+                sname: std::ptr::null(),
+                saddr: std::ptr::null_mut(),
+            };
+            // SAFETY: dladdr only reads the loader's tables and fills `info`; the name it
+            // returns stays valid while the library is loaded and is copied at once.
+            let found = unsafe { dladdr(own_file_stem as *const c_void, &mut info) } != 0;
+            if !found || info.fname.is_null() {
+                return None;
+            }
+            let path = unsafe { CStr::from_ptr(info.fname) }.to_str().ok()?;
+            let stem = std::path::Path::new(path).file_stem()?.to_str()?;
+            Some(stem.to_string())
+        }
+        #[cfg(not(unix))]
+        {
+            None
+        }
+    })
+    .as_deref()
+}
+
 #[allow(clippy::too_many_arguments)]
 pub unsafe fn instantiate(
     registry: fn() -> &'static Registry,
@@ -171,7 +215,7 @@ pub unsafe fn instantiate(
             Some(Err(())) => return fail("fmuResourceLocation is not valid UTF-8"),
             Some(Ok(s)) => Some(s),
         };
-        let (def, construct) = match registry().find_guid(guid) {
+        let (def, construct) = match registry().find_guid(guid, own_file_stem()) {
             Ok(x) => x,
             Err(e) => return fail(&e),
         };

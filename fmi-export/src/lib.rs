@@ -196,13 +196,19 @@ fn construct<M: FmuModel>(ctx: &InstantiateContext) -> Result<Box<dyn DynModel>,
 /// One model type in a library: how to describe it and how to construct it.
 #[derive(Clone, Copy)]
 pub struct ModelEntry {
+    pub(crate) identifier: fn() -> String,
     pub(crate) definition: fn() -> Result<ModelDefinition, String>,
     pub(crate) construct: Constructor,
+}
+
+fn identifier<M: FmuModel>() -> String {
+    M::info().model_identifier
 }
 
 impl ModelEntry {
     pub fn of<M: FmuModel>() -> Self {
         ModelEntry {
+            identifier: identifier::<M>,
             definition: definition::<M>,
             construct: construct::<M>,
         }
@@ -222,34 +228,53 @@ pub fn model_description_xml<M: FmuModel>() -> Result<String, String> {
     definition::<M>()?.to_xml()
 }
 
+/// One registered model: its identifier (cheap: `M::info()`) and its definition, built on
+/// first use. Building a definition states and validates every variable (the plants parse
+/// their default preset), so a library that holds eight models builds only the one a host
+/// instantiates; `OnceLock` makes the first use from several threads build it once.
+struct Slot {
+    entry: ModelEntry,
+    identifier: String,
+    definition: OnceLock<Result<Arc<ModelDefinition>, String>>,
+}
+
+impl Slot {
+    fn definition(&self) -> &Result<Arc<ModelDefinition>, String> {
+        self.definition
+            .get_or_init(|| (self.entry.definition)().map(Arc::new))
+    }
+}
+
 /// The models of one library (built by [`export_fmus!`]), keyed by GUID.
 pub struct Registry {
-    entries: Vec<(ModelEntry, Result<Arc<ModelDefinition>, String>)>,
+    slots: Vec<Slot>,
+    /// Two models with one modelIdentifier (found from `info()` alone, at creation). Two
+    /// models with one GUID need one identifier too: the GUID hashes a text that starts with
+    /// the identifier ([`ModelDefinition::interface_fingerprint`]); [`Registry::errors`], which
+    /// builds every definition, still compares the GUIDs themselves.
     error: Option<String>,
 }
 
 impl Registry {
     pub fn new(entries: Vec<ModelEntry>) -> Self {
-        let entries: Vec<_> = entries
+        let slots: Vec<Slot> = entries
             .into_iter()
-            .map(|e| (e, (e.definition)().map(Arc::new)))
+            .map(|entry| Slot {
+                entry,
+                identifier: (entry.identifier)(),
+                definition: OnceLock::new(),
+            })
             .collect();
         let mut error = None;
-        let ok: Vec<&ModelDefinition> = entries
-            .iter()
-            .filter_map(|(_, d)| d.as_deref().ok())
-            .collect();
-        for (i, a) in ok.iter().enumerate() {
-            for b in &ok[..i] {
-                if a.info.model_identifier == b.info.model_identifier || a.guid == b.guid {
-                    error = Some(format!(
-                        "two registered models share modelIdentifier/GUID: {} {} and {} {}",
-                        a.info.model_identifier, a.guid, b.info.model_identifier, b.guid
-                    ));
-                }
+        for (i, a) in slots.iter().enumerate() {
+            if slots[..i].iter().any(|b| b.identifier == a.identifier) {
+                error = Some(format!(
+                    "two registered models share the modelIdentifier {}",
+                    a.identifier
+                ));
             }
         }
-        Registry { entries, error }
+        Registry { slots, error }
     }
 
     /// A registry computed once per process (for the `export_fmus!` macro).
@@ -260,37 +285,62 @@ impl Registry {
         cell.get_or_init(|| Registry::new(entries()))
     }
 
-    /// Definitions of all models that validated.
+    /// Definitions of all models that validated (builds every definition).
     pub fn models(&self) -> impl Iterator<Item = &ModelDefinition> {
-        self.entries.iter().filter_map(|(_, d)| d.as_deref().ok())
+        self.slots
+            .iter()
+            .filter_map(|s| s.definition().as_deref().ok())
     }
 
-    /// Problems found while building the definitions (invalid declarations, duplicates).
+    /// Problems found while building the definitions (invalid declarations, duplicates);
+    /// builds every definition.
     pub fn errors(&self) -> Vec<String> {
         let mut v: Vec<String> = self
-            .entries
+            .slots
             .iter()
-            .filter_map(|(_, d)| d.as_ref().err().cloned())
+            .filter_map(|s| s.definition().as_ref().err().cloned())
             .collect();
         v.extend(self.error.clone());
+        let ok: Vec<&ModelDefinition> = self.models().collect();
+        for (i, a) in ok.iter().enumerate() {
+            for b in &ok[..i] {
+                if a.guid == b.guid {
+                    v.push(format!(
+                        "two registered models share the GUID {}: {} and {}",
+                        a.guid, a.info.model_identifier, b.info.model_identifier
+                    ));
+                }
+            }
+        }
         v
     }
 
+    /// The definition of model `id` (builds only that one).
     pub fn by_identifier(&self, id: &str) -> Option<&ModelDefinition> {
-        self.models().find(|d| d.info.model_identifier == id)
+        self.slots
+            .iter()
+            .find(|s| s.identifier == id)
+            .and_then(|s| s.definition().as_deref().ok())
     }
 
+    /// The model with GUID `guid`. `hint` is the modelIdentifier the host most likely means
+    /// (the library's file name: FMI 2.0 names it `binaries/<platform>/<modelIdentifier>.so`):
+    /// that definition is built and compared first, so instantiating one model of a library
+    /// builds one definition; when the hint is absent or wrong every definition is built in
+    /// turn until one matches, as before.
     pub(crate) fn find_guid(
         &self,
         guid: &str,
+        hint: Option<&str>,
     ) -> Result<(Arc<ModelDefinition>, Constructor), String> {
         if let Some(e) = &self.error {
             return Err(e.clone());
         }
-        for (e, d) in &self.entries {
-            if let Ok(d) = d {
+        let hinted = hint.and_then(|h| self.slots.iter().find(|s| s.identifier == h));
+        for slot in hinted.into_iter().chain(&self.slots) {
+            if let Ok(d) = slot.definition() {
                 if d.guid == guid {
-                    return Ok((d.clone(), e.construct));
+                    return Ok((d.clone(), slot.entry.construct));
                 }
             }
         }
