@@ -20,7 +20,9 @@
 
 use crate::airframe::Airframe;
 use crate::error::ModelError;
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, DVectorView, DVectorViewMut};
+use std::borrow::Cow;
+use std::sync::OnceLock;
 
 /// A component of the body wrench `[Fx, Fy, Fz, Mx, My, Mz]` (the row of `E_B`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -74,6 +76,22 @@ pub struct Allocator {
     upper: Vec<f64>,
     /// `W_max,i^2` of the airframe.
     rated_upper: Vec<f64>,
+    /// `pinv` of the columns of `matrix` left free by [`Allocator::allocate_bounded`], by set.
+    free_inverses: FreeInverses,
+}
+
+/// The redistributed pseudo-inverse needs `pinv` of the columns of the (constant) matrix that
+/// are still free; a saturating controller asks for the same few sets every control period,
+/// and an SVD per set and period was most of its cost (the six-motor mission: 46 k of the
+/// 126 k instructions of a communication step). Each set's `pinv` is computed once, by the
+/// same code as before, so the results are the same bits. Slot `mask` holds the set whose
+/// bit `j` is rotor `j`; built on first saturation, only for up to [`FreeInverses::MAX_ROTORS`]
+/// rotors (2^12 slots), beyond that every set is computed afresh.
+#[derive(Debug, Clone, Default)]
+struct FreeInverses(OnceLock<Vec<OnceLock<DMatrix<f64>>>>);
+
+impl FreeInverses {
+    const MAX_ROTORS: usize = 12;
 }
 
 fn pseudo_inverse(matrix: &DMatrix<f64>) -> DMatrix<f64> {
@@ -126,6 +144,7 @@ impl Allocator {
             matrix,
             rated_upper: upper.clone(),
             upper,
+            free_inverses: FreeInverses::default(),
         })
     }
 
@@ -204,15 +223,20 @@ impl Allocator {
 
     /// The unbounded minimum-norm solution `pinv(B) u`.
     pub fn unbounded(&self, demand: &[f64]) -> Vec<f64> {
+        let mut x = vec![0.0; self.rotor_count()];
+        self.unbounded_into(demand, &mut x);
+        x
+    }
+
+    /// [`Allocator::unbounded`] into `out` (one entry per rotor), without allocating: the
+    /// same `gemv` that `&DMatrix * DVector` runs, so the same bits.
+    fn unbounded_into(&self, demand: &[f64], out: &mut [f64]) {
         assert_eq!(
             demand.len(),
             self.axes.len(),
             "one demand per allocation axis"
         );
-        (&self.pseudo_inverse * DVector::from_column_slice(demand))
-            .iter()
-            .copied()
-            .collect()
+        multiply_into(&self.pseudo_inverse, demand, out);
     }
 
     fn inside(&self, x: &[f64]) -> bool {
@@ -232,12 +256,25 @@ impl Allocator {
     /// otherwise least squares over the rotors left free. Returns `(W^2, saturated)`.
     pub fn allocate_bounded(&self, demand: &[f64]) -> (Vec<f64>, bool) {
         let mut x = self.unbounded(demand);
-        if self.inside(&x) {
-            self.clamp(&mut x);
-            return (x, false);
+        let saturated = self.redistribute(demand, &mut x);
+        (x, saturated)
+    }
+
+    /// The redistribution of [`Allocator::allocate_bounded`] in place: `x` holds
+    /// `pinv(B) demand` on entry and the bounded `W^2` on return; whether it saturated.
+    /// Scratch lives on the stack (see [`Scratch`]); the arithmetic is the one the allocating
+    /// version did (column times value subtracted, `pinv * residual` by `gemv`).
+    fn redistribute(&self, demand: &[f64], x: &mut [f64]) -> bool {
+        if self.inside(x) {
+            self.clamp(x);
+            return false;
         }
         let n = self.rotor_count();
-        let mut fixed: Vec<Option<f64>> = vec![None; n];
+        let k = demand.len();
+        let mut fixed: Scratch<Option<f64>> = Scratch::new(n, None);
+        let mut free: Scratch<usize> = Scratch::new(n, 0);
+        let mut residual: Scratch<f64> = Scratch::new(k, 0.0);
+        let mut solution: Scratch<f64> = Scratch::new(n, 0.0);
         for _ in 0..n {
             // The free rotor furthest outside its bounds (relative to its range).
             let worst = (0..n)
@@ -254,11 +291,19 @@ impl Allocator {
                 .max_by(|a, b| a.1.total_cmp(&b.1));
             let Some((i, _)) = worst else { break };
             fixed[i] = Some(x[i].clamp(0.0, self.upper[i]));
-            let free: Vec<usize> = (0..n).filter(|&j| fixed[j].is_none()).collect();
-            let mut residual = DVector::from_column_slice(demand);
+            let mut n_free = 0;
+            for j in 0..n {
+                if fixed[j].is_none() {
+                    free[n_free] = j;
+                    n_free += 1;
+                }
+            }
+            residual.copy_from_slice(demand);
             for (j, value) in fixed.iter().enumerate() {
                 if let Some(value) = value {
-                    residual -= self.matrix.column(j) * *value;
+                    for (r, entry) in residual.iter_mut().enumerate() {
+                        *entry -= self.matrix[(r, j)] * *value;
+                    }
                 }
             }
             for (j, value) in fixed.iter().enumerate() {
@@ -266,28 +311,49 @@ impl Allocator {
                     x[j] = *value;
                 }
             }
-            if free.is_empty() {
+            if n_free == 0 {
                 break;
             }
-            let columns: Vec<_> = free
-                .iter()
-                .map(|&j| self.matrix.column(j).into_owned())
-                .collect();
-            let solution = pseudo_inverse(&DMatrix::from_columns(&columns)) * residual;
+            let free = &free[..n_free];
+            let solution = &mut solution[..n_free];
+            multiply_into(&self.free_pseudo_inverse(free), &residual, solution);
             for (k, &j) in free.iter().enumerate() {
                 x[j] = solution[k];
             }
         }
-        self.clamp(&mut x);
-        (x, true)
+        self.clamp(x);
+        true
+    }
+
+    /// `pinv` of the columns `free` (increasing rotor indices) of the matrix.
+    fn free_pseudo_inverse(&self, free: &[usize]) -> Cow<'_, DMatrix<f64>> {
+        let compute = || {
+            let columns: Vec<_> = free
+                .iter()
+                .map(|&j| self.matrix.column(j).into_owned())
+                .collect();
+            pseudo_inverse(&DMatrix::from_columns(&columns))
+        };
+        let n = self.rotor_count();
+        if n > FreeInverses::MAX_ROTORS {
+            return Cow::Owned(compute());
+        }
+        let slots = self
+            .free_inverses
+            .0
+            .get_or_init(|| (0..1usize << n).map(|_| OnceLock::new()).collect());
+        let mask = free.iter().fold(0usize, |m, &j| m | 1 << j);
+        Cow::Borrowed(slots[mask].get_or_init(compute))
     }
 
     /// Allocation that meets the demand when it can; when it cannot, keeps every axis but
     /// yaw exact (if possible) and keeps the largest part of the yaw demand that fits.
+    /// The only allocation is the returned `W^2`; intermediate vectors live on the stack.
     pub fn allocate_prioritised(&self, demand: &[f64]) -> Allocation {
-        let x = self.unbounded(demand);
+        let n = self.rotor_count();
+        let mut x = vec![0.0; n];
+        self.unbounded_into(demand, &mut x);
         if self.inside(&x) {
-            let mut x = x;
             self.clamp(&mut x);
             return Allocation {
                 speeds_squared: x,
@@ -297,7 +363,8 @@ impl Allocator {
             };
         }
         let Some(yaw) = self.index_of(WrenchAxis::Mz) else {
-            let (x, _) = self.allocate_bounded(demand);
+            // `x` is already `pinv(B) demand`, where the bounded allocation starts.
+            self.redistribute(demand, &mut x);
             return Allocation {
                 speeds_squared: x,
                 saturated: true,
@@ -305,15 +372,18 @@ impl Allocator {
                 yaw_scale: 1.0,
             };
         };
-        let mut without_yaw = demand.to_vec();
+        let mut without_yaw: Scratch<f64> = Scratch::new(demand.len(), 0.0);
+        without_yaw.copy_from_slice(demand);
         without_yaw[yaw] = 0.0;
-        let base = self.unbounded(&without_yaw);
+        let mut base: Scratch<f64> = Scratch::new(n, 0.0);
+        self.unbounded_into(&without_yaw, &mut base);
         if !self.inside(&base) {
             // Even without yaw the demand does not fit: keep the moments (and the pushers'
             // force) and give up thrust, as far as that helps; otherwise least squares.
-            let x = self
-                .with_thrust_adjusted(&without_yaw)
-                .unwrap_or_else(|| self.allocate_bounded(&without_yaw).0);
+            if !self.with_thrust_adjusted(&without_yaw, &mut x) {
+                x.copy_from_slice(&base);
+                self.redistribute(&without_yaw, &mut x);
+            }
             return Allocation {
                 speeds_squared: x,
                 saturated: true,
@@ -323,9 +393,10 @@ impl Allocator {
         }
         // W^2(s) = base + s * yaw_part is linear in the yaw scale s: the largest s in [0, 1]
         // that keeps every rotor inside its bounds, in closed form.
-        let mut yaw_only = vec![0.0; demand.len()];
+        let mut yaw_only: Scratch<f64> = Scratch::new(demand.len(), 0.0);
         yaw_only[yaw] = demand[yaw];
-        let yaw_part = self.unbounded(&yaw_only);
+        let mut yaw_part: Scratch<f64> = Scratch::new(n, 0.0);
+        self.unbounded_into(&yaw_only, &mut yaw_part);
         let mut scale: f64 = 1.0;
         for i in 0..base.len() {
             let (b, y, u) = (base[i], yaw_part[i], self.upper[i]);
@@ -335,11 +406,9 @@ impl Allocator {
                 scale = scale.min(((u - b) / y).max(0.0));
             }
         }
-        let mut x: Vec<f64> = base
-            .iter()
-            .zip(&yaw_part)
-            .map(|(b, y)| b + scale * y)
-            .collect();
+        for i in 0..n {
+            x[i] = base[i] + scale * yaw_part[i];
+        }
         self.clamp(&mut x);
         Allocation {
             speeds_squared: x,
@@ -352,26 +421,33 @@ impl Allocator {
 
 impl Allocator {
     /// `W^2(T) = W^2_rest + T W^2_thrust` is linear in the thrust `T`: the thrust closest to
-    /// the demand for which every rotor stays inside its bounds, with the other axes exact.
-    /// `None` when no thrust works (the moments alone do not fit) or there is no thrust axis.
-    fn with_thrust_adjusted(&self, demand: &[f64]) -> Option<Vec<f64>> {
-        let thrust = self.index_of(WrenchAxis::Fz)?;
-        let mut rest = demand.to_vec();
+    /// the demand for which every rotor stays inside its bounds, with the other axes exact,
+    /// written to `out`. `false` (and `out` untouched) when no thrust works (the moments
+    /// alone do not fit) or there is no thrust axis.
+    fn with_thrust_adjusted(&self, demand: &[f64], out: &mut [f64]) -> bool {
+        let Some(thrust) = self.index_of(WrenchAxis::Fz) else {
+            return false;
+        };
+        let n = self.rotor_count();
+        let mut rest: Scratch<f64> = Scratch::new(demand.len(), 0.0);
+        rest.copy_from_slice(demand);
         rest[thrust] = 0.0;
-        let mut unit = vec![0.0; demand.len()];
+        let mut unit: Scratch<f64> = Scratch::new(demand.len(), 0.0);
         unit[thrust] = 1.0;
-        let base = self.unbounded(&rest);
-        let per_newton = self.unbounded(&unit);
+        let mut base: Scratch<f64> = Scratch::new(n, 0.0);
+        let mut per_newton: Scratch<f64> = Scratch::new(n, 0.0);
+        self.unbounded_into(&rest, &mut base);
+        self.unbounded_into(&unit, &mut per_newton);
         let (mut low, mut high) = (0.0_f64, f64::INFINITY);
         // A rotor that takes no part in the thrust (a pusher) has a per-newton share that is
         // zero up to the round-off of the pseudo-inverse; bounding the thrust by that noise
         // would give the thrust up entirely, so it counts as zero.
         let largest_share = per_newton.iter().fold(0.0_f64, |m, t| m.max(t.abs()));
-        for i in 0..base.len() {
+        for i in 0..n {
             let (b, t, u) = (base[i], per_newton[i], self.upper[i]);
             if t.abs() <= 1e-9 * largest_share {
                 if b < -1e-12 * u || b > u * (1.0 + 1e-12) {
-                    return None;
+                    return false;
                 }
                 continue;
             }
@@ -381,16 +457,68 @@ impl Allocator {
             high = high.min(hi);
         }
         if low > high {
-            return None;
+            return false;
         }
         let chosen = demand[thrust].clamp(low, high);
-        let mut x: Vec<f64> = base
-            .iter()
-            .zip(&per_newton)
-            .map(|(b, t)| b + chosen * t)
-            .collect();
-        self.clamp(&mut x);
-        Some(x)
+        for i in 0..n {
+            out[i] = base[i] + chosen * per_newton[i];
+        }
+        self.clamp(out);
+        true
+    }
+}
+
+/// `out = matrix * v` by the `gemv` that `&DMatrix * DVector` runs (same bits, no allocation).
+fn multiply_into(matrix: &DMatrix<f64>, v: &[f64], out: &mut [f64]) {
+    let rows = out.len();
+    let mut y = DVectorViewMut::from_slice(out, rows);
+    y.gemv(1.0, matrix, &DVectorView::from_slice(v, v.len()), 0.0);
+}
+
+/// A scratch slice of `len` values: on the stack up to [`Scratch::STACK`] entries (every
+/// shipped vehicle has 4 or 6 rotors and at most 6 demand axes), on the heap beyond.
+struct Scratch<T: Copy> {
+    stack: [T; Scratch::<f64>::STACK],
+    heap: Vec<T>,
+    len: usize,
+}
+
+impl Scratch<f64> {
+    const STACK: usize = 16;
+}
+
+impl<T: Copy> Scratch<T> {
+    fn new(len: usize, fill: T) -> Self {
+        Scratch {
+            stack: [fill; Scratch::<f64>::STACK],
+            heap: if len > Scratch::<f64>::STACK {
+                vec![fill; len]
+            } else {
+                Vec::new()
+            },
+            len,
+        }
+    }
+}
+
+impl<T: Copy> std::ops::Deref for Scratch<T> {
+    type Target = [T];
+    fn deref(&self) -> &[T] {
+        if self.len > Scratch::<f64>::STACK {
+            &self.heap
+        } else {
+            &self.stack[..self.len]
+        }
+    }
+}
+
+impl<T: Copy> std::ops::DerefMut for Scratch<T> {
+    fn deref_mut(&mut self) -> &mut [T] {
+        if self.len > Scratch::<f64>::STACK {
+            &mut self.heap
+        } else {
+            &mut self.stack[..self.len]
+        }
     }
 }
 
