@@ -18,6 +18,7 @@ use fmi::fmi2::schema::{Causality, ScalarVariableElement, Variability};
 use fmi::traits::FmiImport;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// The scalar type of a variable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -95,6 +96,9 @@ pub struct Fmu {
     by_name: HashMap<String, usize>,
     /// Keyed by the output's 1-based ModelVariables index.
     pub output_dependencies: HashMap<u32, Dependencies>,
+    /// `canBeInstantiatedOnlyOncePerProcess`: every instance needs its own unpacked copy
+    /// (its own library file, which the dynamic loader opens as a separate library).
+    pub only_once_per_process: bool,
 }
 
 impl std::fmt::Debug for Fmu {
@@ -106,6 +110,17 @@ impl std::fmt::Debug for Fmu {
 impl Fmu {
     /// Unpacks `path` into a fresh folder inside `workdir` and imports it.
     pub fn load(path: &Path, workdir: &Path, limits: &Limits) -> Result<Fmu> {
+        Self::load_reusing(path, workdir, limits, &mut archive::Written::default())
+    }
+
+    /// [`Fmu::load`], copying instead of inflating the large entries (the binary) that an
+    /// earlier load with the same `written` already unpacked (see [`archive::Written`]).
+    pub fn load_reusing(
+        path: &Path,
+        workdir: &Path,
+        limits: &Limits,
+        written: &mut archive::Written,
+    ) -> Result<Fmu> {
         if !path.is_file() {
             return Err(Error::new(format!("missing FMU file {}", path.display())).file(path));
         }
@@ -118,7 +133,7 @@ impl Fmu {
                     workdir.display()
                 ))
             })?;
-        archive::extract(path, dir.path(), limits)?;
+        archive::extract_reusing(path, dir.path(), limits, written)?;
         let md_path = dir.path().join("modelDescription.xml");
         let xml = std::fs::read_to_string(&md_path).map_err(|e| {
             Error::new(format!(
@@ -183,8 +198,10 @@ impl Fmu {
             });
         }
         let output_dependencies = read_output_dependencies(&tree, &shown, variables.len())?;
+        let only_once_per_process = cs.can_be_instantiated_only_once_per_process == Some(true);
         Ok(Fmu {
             path: path.to_path_buf(),
+            only_once_per_process,
             model_name: md.model_name.clone(),
             import,
             variables,
@@ -208,6 +225,39 @@ impl Fmu {
     /// The folder the FMU was unpacked into.
     pub fn unpacked(&self) -> &Path {
         self.import.archive_path()
+    }
+}
+
+/// The FMUs of one system, each source unpacked once and shared by every component made from
+/// it (the six motors of a mission are one `Motor.fmu`): unpacking inflates the whole binary
+/// and was most of a system's load time. Instances of a shared FMU open the same library file,
+/// which the dynamic loader maps once; that is what an FMU allows unless it declares
+/// `canBeInstantiatedOnlyOncePerProcess`, and such an FMU gets a fresh copy per component.
+///
+/// Different sources whose binaries are byte for byte the same compressed entry (this
+/// project's FMUs are one library under several names) are still unpacked into folders of
+/// their own, but the binary is copied from the first, not inflated again.
+#[derive(Default)]
+pub struct FmuCache {
+    loaded: Vec<(PathBuf, Arc<Fmu>)>,
+    written: archive::Written,
+}
+
+impl FmuCache {
+    /// The FMU at `path`, unpacked into `workdir` unless an earlier component loaded the same
+    /// file (same canonical path) and it may be instantiated more than once per process.
+    pub fn load(&mut self, path: &Path, workdir: &Path, limits: &Limits) -> Result<Arc<Fmu>> {
+        let key = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+        if let Some((_, fmu)) = self
+            .loaded
+            .iter()
+            .find(|(k, f)| *k == key && !f.only_once_per_process)
+        {
+            return Ok(fmu.clone());
+        }
+        let fmu = Arc::new(Fmu::load_reusing(path, workdir, limits, &mut self.written)?);
+        self.loaded.push((key, fmu.clone()));
+        Ok(fmu)
     }
 }
 

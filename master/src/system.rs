@@ -56,7 +56,7 @@
 
 use crate::archive::Limits;
 use crate::error::{Error, Result};
-use crate::fmu::{Fmu, VarType, Variable};
+use crate::fmu::{Fmu, FmuCache, VarType, Variable};
 use crate::fmulog;
 use crate::ssp::{self, SystemDescription, Value};
 use fmi::fmi2::instance::{CoSimulation, Common, InstanceCS};
@@ -65,6 +65,7 @@ use fmi::fmi2::{Fmi2Error, Fmi2Res};
 use fmi::traits::FmiImport;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// How to load and run a system.
 #[derive(Debug, Clone, Default)]
@@ -108,7 +109,8 @@ struct Component {
     name: String,
     // Declared before `fmu`: the instance is freed before its library and folder go.
     instance: Option<InstanceCS>,
-    fmu: Fmu,
+    /// Shared with the other components of the same source (see [`FmuCache`]).
+    fmu: Arc<Fmu>,
 }
 
 struct OutSlot {
@@ -269,8 +271,10 @@ impl System {
     ) -> Result<System> {
         fmulog::install(options.log_fmi_calls);
         let mut components = Vec::new();
+        let mut fmus = FmuCache::default();
         for c in &desc.components {
-            let fmu = Fmu::load(&c.source, workdir.path(), &options.limits)
+            let fmu = fmus
+                .load(&c.source, workdir.path(), &options.limits)
                 .map_err(|e| e.or_instance(&c.name))?;
             components.push(Component {
                 name: c.name.clone(),
