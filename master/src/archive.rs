@@ -74,8 +74,45 @@ pub fn checked_entry_path(raw: &[u8]) -> std::result::Result<PathBuf, String> {
     Ok(out)
 }
 
+/// Large entries already written by earlier [`extract_reusing`] calls (of one system), with
+/// their compressed bytes. Different FMUs often carry the same binary (every FMU of this
+/// project is one library under six names): an entry whose compressed stream, method, CRC-32
+/// and size are byte for byte those of an entry written before inflates to the same bytes
+/// (inflating is deterministic), so the file written then is copied instead of inflated
+/// again; inflating was most of a system's load time. Every check of [`extract`] still runs
+/// on the entry (name, kind, declared and actual size), and a failed copy falls back to
+/// inflating.
+#[derive(Default)]
+pub struct Written {
+    files: Vec<WrittenFile>,
+}
+
+struct WrittenFile {
+    path: PathBuf,
+    method: zip::CompressionMethod,
+    crc32: u32,
+    size: u64,
+    compressed: Vec<u8>,
+}
+
+impl Written {
+    /// Entries smaller than this are inflated every time (not worth keeping their bytes).
+    const MIN_BYTES: u64 = 256 * 1024;
+}
+
 /// Unpacks `archive` into the existing, empty folder `dest`.
 pub fn extract(archive: &Path, dest: &Path, limits: &Limits) -> Result<()> {
+    extract_reusing(archive, dest, limits, &mut Written::default())
+}
+
+/// [`extract`], copying large entries that an earlier call with the same `written` already
+/// inflated (see [`Written`]).
+pub fn extract_reusing(
+    archive: &Path,
+    dest: &Path,
+    limits: &Limits,
+    written: &mut Written,
+) -> Result<()> {
     let refuse = |entry: &str, why: &str| {
         Error::new(format!(
             "archive {} refused: entry '{entry}': {why}",
@@ -156,6 +193,54 @@ pub fn extract(archive: &Path, dest: &Path, limits: &Limits) -> Result<()> {
         if let Some(parent) = target.parent() {
             std::fs::create_dir_all(parent)?;
         }
+        let cap = limits
+            .max_entry_bytes
+            .min(limits.max_total_bytes.saturating_sub(total));
+        // A large entry: its compressed bytes (bounded like the output), to find an earlier
+        // copy or to be kept for later ones.
+        let mut keep = None;
+        {
+            let raw = zip
+                .by_index_raw(i)
+                .map_err(|e| refuse(&shown, &format!("cannot be read: {e}")))?;
+            if raw.size() >= Written::MIN_BYTES && raw.compressed_size() <= cap {
+                let (method, crc32, size) = (raw.compression(), raw.crc32(), raw.size());
+                let mut compressed = Vec::with_capacity(raw.compressed_size() as usize);
+                raw.take(cap.saturating_add(1))
+                    .read_to_end(&mut compressed)
+                    .map_err(|e| refuse(&shown, &format!("cannot be read: {e}")))?;
+                keep = Some(WrittenFile {
+                    path: target.clone(),
+                    method,
+                    crc32,
+                    size,
+                    compressed,
+                });
+            }
+        }
+        if let Some(new) = &keep {
+            let earlier = written.files.iter().find(|f| {
+                f.method == new.method
+                    && f.crc32 == new.crc32
+                    && f.size == new.size
+                    && f.compressed == new.compressed
+            });
+            if let Some(earlier) = earlier {
+                if earlier.size > cap {
+                    return Err(refuse(
+                        &shown,
+                        &format!(
+                            "it inflates to more than {cap} bytes (its header said {}): a zip bomb",
+                            earlier.size
+                        ),
+                    ));
+                }
+                if copy_new(&earlier.path, &target, earlier.size) {
+                    total += earlier.size;
+                    continue;
+                }
+            }
+        }
         let mut entry = zip
             .by_index(i)
             .map_err(|e| refuse(&shown, &format!("cannot be read: {e}")))?;
@@ -164,12 +249,9 @@ pub fn extract(archive: &Path, dest: &Path, limits: &Limits) -> Result<()> {
             .create_new(true)
             .open(&target)
             .map_err(|e| refuse(&shown, &format!("cannot be written: {e}")))?;
-        let cap = limits
-            .max_entry_bytes
-            .min(limits.max_total_bytes.saturating_sub(total));
         let mut limited = (&mut entry).take(cap.saturating_add(1));
         let mut buf = vec![0u8; 64 * 1024];
-        let mut written: u64 = 0;
+        let mut bytes: u64 = 0;
         loop {
             let n = limited
                 .read(&mut buf)
@@ -177,8 +259,8 @@ pub fn extract(archive: &Path, dest: &Path, limits: &Limits) -> Result<()> {
             if n == 0 {
                 break;
             }
-            written += n as u64;
-            if written > cap {
+            bytes += n as u64;
+            if bytes > cap {
                 drop(out);
                 let _ = std::fs::remove_file(&target);
                 return Err(refuse(
@@ -191,14 +273,96 @@ pub fn extract(archive: &Path, dest: &Path, limits: &Limits) -> Result<()> {
             }
             out.write_all(&buf[..n])?;
         }
-        total += written;
+        total += bytes;
+        if let Some(file) = keep {
+            if file.size == bytes {
+                written.files.push(file);
+            }
+        }
     }
     Ok(())
 }
 
+/// Copies `from` (exactly `size` bytes) to the new file `to`; on any failure removes what was
+/// written and returns false (the caller inflates the entry instead).
+fn copy_new(from: &Path, to: &Path, size: u64) -> bool {
+    let copied = (|| -> std::io::Result<bool> {
+        let mut source = std::fs::File::open(from)?;
+        let mut out = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(to)?;
+        Ok(std::io::copy(&mut (&mut source).take(size + 1), &mut out)? == size)
+    })();
+    if matches!(copied, Ok(true)) {
+        return true;
+    }
+    if !matches!(copied, Err(ref e) if e.kind() == std::io::ErrorKind::AlreadyExists) {
+        let _ = std::fs::remove_file(to);
+    }
+    false
+}
+
 #[cfg(test)]
 mod tests {
-    use super::checked_entry_path;
+    use super::{checked_entry_path, extract_reusing, Limits, Written};
+    use std::io::Write;
+    use std::path::Path;
+
+    fn archive(path: &Path, entries: &[(&str, &[u8])]) {
+        let mut z = zip::ZipWriter::new(std::fs::File::create(path).unwrap());
+        let opts = zip::write::SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Deflated);
+        for (name, bytes) in entries {
+            z.start_file(*name, opts).unwrap();
+            z.write_all(bytes).unwrap();
+        }
+        z.finish().unwrap();
+    }
+
+    /// Two archives carrying the same large entry: the second gets the same bytes (copied from
+    /// the first), its own small entries, and the size limits still apply to the copy.
+    #[test]
+    fn a_repeated_large_entry_is_reused_and_still_limited() {
+        let dir = tempfile::tempdir().unwrap();
+        // Not too regular, so that it stays large compressed; 300 kB > Written::MIN_BYTES.
+        let big: Vec<u8> = (0..300_000u32)
+            .map(|i| (i.wrapping_mul(2654435761) >> 13) as u8)
+            .collect();
+        let (a, b, c) = (
+            dir.path().join("a.zip"),
+            dir.path().join("b.zip"),
+            dir.path().join("c.zip"),
+        );
+        archive(&a, &[("lib.so", &big), ("md.xml", b"first")]);
+        archive(&b, &[("md.xml", b"second"), ("x/lib.so", &big)]);
+        archive(&c, &[("lib.so", &big)]);
+        let mut written = Written::default();
+        let limits = Limits::default();
+        for (zip, out) in [(&a, "a"), (&b, "b")] {
+            std::fs::create_dir(dir.path().join(out)).unwrap();
+            extract_reusing(zip, &dir.path().join(out), &limits, &mut written).unwrap();
+        }
+        assert_eq!(written.files.len(), 1, "one large entry kept");
+        assert_eq!(std::fs::read(dir.path().join("b/x/lib.so")).unwrap(), big);
+        assert_eq!(
+            std::fs::read(dir.path().join("b/md.xml")).unwrap(),
+            b"second"
+        );
+        assert_eq!(
+            std::fs::read(dir.path().join("a/md.xml")).unwrap(),
+            b"first"
+        );
+        // A kept entry is not a way around the limits.
+        let small = Limits {
+            max_entry_bytes: 200_000,
+            ..Limits::default()
+        };
+        std::fs::create_dir(dir.path().join("c")).unwrap();
+        let e = extract_reusing(&c, &dir.path().join("c"), &small, &mut written).unwrap_err();
+        assert!(e.message.contains("lib.so"), "{}", e.message);
+        assert!(!dir.path().join("c/lib.so").exists());
+    }
 
     #[test]
     fn entry_names() {
