@@ -189,7 +189,11 @@ impl Multirotor {
     }
 
     fn derivative(&self, state: &RigidBodyState, inputs: &PlantInputs) -> [f64; 13] {
-        let evaluation = self.evaluate(state, inputs);
+        Self::rates(state, &self.evaluate(state, inputs))
+    }
+
+    /// The state derivative at `state` from its right-hand side `evaluation`.
+    fn rates(state: &RigidBodyState, evaluation: &Evaluation) -> [f64; 13] {
         let position_rate = state.attitude * state.velocity_body_m_s;
         let q = state.attitude.quaternion();
         let w = state.angular_velocity_body_rad_s;
@@ -219,9 +223,9 @@ impl Multirotor {
         ]
     }
 
-    /// The upward world-frame force of rotors and aerodynamics exceeds the weight.
-    fn can_lift_off(&self, inputs: &PlantInputs) -> bool {
-        let evaluation = self.evaluate(&self.state, inputs);
+    /// The upward world-frame force of rotors and aerodynamics in `evaluation` (at the
+    /// present state) exceeds the weight.
+    fn lifts_off(&self, evaluation: &Evaluation) -> bool {
         let upward_force = (self.state.attitude * evaluation.wrench.force_n).z;
         upward_force > self.airframe.mass_kg * self.airframe.gravity_m_s2
     }
@@ -238,8 +242,11 @@ impl Multirotor {
 
     /// One classical RK4 step of `h` seconds, with the floor constraint.
     pub fn rk4_step(&mut self, inputs: &PlantInputs, h: f64) {
+        // The right-hand side at the present state: the lift-off test on the floor and the
+        // first stage both need it (one evaluation, not two).
+        let first = self.evaluate(&self.state, inputs);
         if self.on_ground {
-            if !self.can_lift_off(inputs) {
+            if !self.lifts_off(&first) {
                 self.time_s += h;
                 return;
             }
@@ -253,7 +260,7 @@ impl Multirotor {
             }
             RigidBodyState::from_array(&y)
         };
-        let k1 = self.derivative(&self.state, inputs);
+        let k1 = Self::rates(&self.state, &first);
         let k2 = self.derivative(&stage(&k1, h / 2.0), inputs);
         let k3 = self.derivative(&stage(&k2, h / 2.0), inputs);
         let k4 = self.derivative(&stage(&k3, h), inputs);
@@ -286,7 +293,7 @@ impl Multirotor {
     /// Evaluation at the present state, with the floor's contact force when resting on it.
     pub fn evaluate_now(&self, inputs: &PlantInputs) -> Evaluation {
         let mut evaluation = self.evaluate(&self.state, inputs);
-        if self.on_ground && !self.can_lift_off(inputs) {
+        if self.on_ground && !self.lifts_off(&evaluation) {
             // At rest: the floor balances everything; an accelerometer reads -g in the body.
             evaluation.velocity_rate_body_m_s2 = Vector3::zeros();
             evaluation.angular_acceleration_rad_s2 = Vector3::zeros();
