@@ -139,6 +139,7 @@ pub struct ResolvedVariable {
 
 impl ResolvedVariable {
     /// Whether fmi2SetXXX may change this variable in the given layer phase.
+    #[inline]
     pub(crate) fn settable(&self, phase: SetPhase) -> bool {
         let c = self.var.causality;
         let v = self.var.variability;

@@ -443,22 +443,29 @@ impl Instance {
         }
     }
 
+    /// Index of the variable with value reference `vr` of type `t` (fmi2Get/Set call this for
+    /// every value reference: the lookup is inlined, the refusal is out of line).
+    #[inline]
     fn var_for(&mut self, func: &str, t: VarType, vr: u32) -> Result<usize, Status> {
         match self.def.by_type[crate::description::type_slot(t)].get(vr as usize) {
             Some(&p) => Ok(p),
-            None => {
-                let n = self.def.count(t);
-                let range = if n == 0 {
-                    format!("the model has no {} variables", t.xml_name())
-                } else {
-                    format!("valid {} value references: 0..={}", t.xml_name(), n - 1)
-                };
-                Err(self.fail(
-                    func,
-                    format_args!("unknown {} value reference {vr} ({range})", t.xml_name()),
-                ))
-            }
+            None => Err(self.unknown_vr(func, t, vr)),
         }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn unknown_vr(&mut self, func: &str, t: VarType, vr: u32) -> Status {
+        let n = self.def.count(t);
+        let range = if n == 0 {
+            format!("the model has no {} variables", t.xml_name())
+        } else {
+            format!("valid {} value references: 0..={}", t.xml_name(), n - 1)
+        };
+        self.fail(
+            func,
+            format_args!("unknown {} value reference {vr} ({range})", t.xml_name()),
+        )
     }
 
     fn set_phase(&self) -> SetPhase {
@@ -469,26 +476,40 @@ impl Instance {
         }
     }
 
+    #[inline]
     fn check_settable(&mut self, func: &str, p: usize) -> Result<(), Status> {
-        let phase = self.set_phase();
-        let r = &self.def.variables[p];
-        if r.settable(phase) {
-            return Ok(());
+        if self.def.variables[p].settable(self.set_phase()) {
+            Ok(())
+        } else {
+            Err(self.not_settable(func, p))
         }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn not_settable(&mut self, func: &str, p: usize) -> Status {
+        let r = &self.def.variables[p];
         let why = describe(r);
         let s = self.state.name();
         let name = r.var.name.clone();
-        Err(self.fail(
+        self.fail(
             func,
             format_args!("variable \"{name}\" ({why}) cannot be set in state {s}"),
-        ))
+        )
     }
 
     /// Common checks of fmi2GetXXX; evaluates initial unknowns lazily in Initialization Mode.
     fn prepare_get(&mut self, func: &str, t: VarType, vrs: &[u32]) -> Result<(), Status> {
         self.check_state(func, mask::GET)?;
         let in_init = self.state == State::InitializationMode;
+        // Outside Initialization Mode only the value references need checking: one pass
+        // over the indices; the per-variable loop (which names the bad one) when it fails.
+        let known = self.def.by_type[crate::description::type_slot(t)].len();
+        let all_known = vrs.iter().all(|&vr| (vr as usize) < known);
         for &vr in vrs {
+            if all_known && !in_init {
+                break;
+            }
             let p = self.var_for(func, t, vr)?;
             if in_init && !self.def.variables[p].gettable_in_init() {
                 let name = self.def.variables[p].var.name.clone();
