@@ -288,8 +288,7 @@ impl Airframe {
         let mut total = Wrench::default();
         for (rotor, &commanded_speed) in self.rotors.iter().zip(rotor_speeds_rad_s) {
             let speed = commanded_speed.clamp(0.0, rotor.max_speed_rad_s);
-            let nominal_thrust = rotor.thrust_coefficient_n_s2 * speed * speed;
-            let mut thrust = nominal_thrust;
+            let mut thrust = rotor.thrust_coefficient_n_s2 * speed * speed;
             // Hub velocity relative to the air, split along and across the rotor axis.
             let hub_airspeed = environment.airspeed_body_m_s + omega.cross(&rotor.position_m);
             let axial_airspeed = hub_airspeed.dot(&rotor.axis);
@@ -326,15 +325,8 @@ impl Airframe {
             let spin = rotor.spin.sign();
             // The reaction torque scales with the thrust changes in the same way (the effects
             // above act on the blade's inflow, which changes lift and drag together).
-            // With no effect enabled the ratio is x / x = 1 exactly: skip the division.
-            let torque_ratio = if thrust == nominal_thrust
-                && nominal_thrust >= f64::MIN_POSITIVE
-                && nominal_thrust.is_finite()
-            {
-                1.0
-            } else {
-                thrust / nominal_thrust.max(f64::MIN_POSITIVE)
-            };
+            let torque_ratio =
+                thrust / (rotor.thrust_coefficient_n_s2 * speed * speed).max(f64::MIN_POSITIVE);
             let reaction = if speed > 0.0 {
                 -spin
                     * rotor.drag_torque_coefficient_n_m_s2
