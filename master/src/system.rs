@@ -56,7 +56,7 @@
 
 use crate::archive::Limits;
 use crate::error::{Error, Result};
-use crate::fmu::{Fmu, VarType, Variable};
+use crate::fmu::{Fmu, FmuCache, VarType, Variable};
 use crate::fmulog;
 use crate::ssp::{self, SystemDescription, Value};
 use crate::supervise::{self, Call};
@@ -66,6 +66,7 @@ use fmi::fmi2::{Fmi2Error, Fmi2Res};
 use fmi::traits::FmiImport;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// How to load and run a system.
 #[derive(Debug, Clone, Default)]
@@ -109,7 +110,8 @@ struct Component {
     name: String,
     // Declared before `fmu`: the instance is freed before its library and folder go.
     instance: Option<InstanceCS>,
-    fmu: Fmu,
+    /// Shared with the other components of the same source (see [`FmuCache`]).
+    fmu: Arc<Fmu>,
 }
 
 struct OutSlot {
@@ -275,9 +277,11 @@ impl System {
                 .map(|c| (c.name.as_str(), c.source.as_path())),
         );
         let mut components = Vec::new();
+        let mut fmus = FmuCache::default();
         for (ci, c) in desc.components.iter().enumerate() {
             supervise::enter(ci, Call::Load, f64::NAN, f64::NAN);
-            let fmu = Fmu::load(&c.source, workdir.path(), &options.limits)
+            let fmu = fmus
+                .load(&c.source, workdir.path(), &options.limits)
                 .map_err(|e| e.or_instance(&c.name));
             supervise::leave();
             let fmu = fmu?;
