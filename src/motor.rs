@@ -8,15 +8,64 @@
 //! With `L > 0` the current is a second state.
 //!
 //! The terminal voltage is the commanded voltage clamped to `[0, supply]` (a motor driver
-//! cannot give more than the battery has, nor reverse a unidirectional ESC).
+//! cannot give more than the battery has, nor reverse the motor).
 //!
-//! The driver is unidirectional (a low-side switch with a freewheeling diode, as on toy
-//! quadrotors and the Crazyflie): the current never flows back into the battery, so when the
-//! back-EMF exceeds the applied voltage the current is 0 and the propeller coasts down under
-//! its own drag instead of braking regeneratively.
+//! **Driver** ([`MotorDriver`], preset key `motor.driver`). Both drivers apply the same
+//! voltage `v >= 0`; they differ in whether the current may reverse:
+//! - `"diode"`: a low-side switch with a freewheeling diode (toy quadrotors, the Crazyflie
+//!   2.1 brushed). The current never flows back into the battery: when the back-EMF exceeds
+//!   the applied voltage the current is 0 and the propeller coasts down under its own drag.
+//! - `"synchronous"`: a half bridge with complementary PWM (synchronous rectification; brushless
+//!   ESCs with "damped light"/active braking, or a brushed motor on a half bridge). The
+//!   current follows `(v - K_E N w)/R` in both directions, so a propeller faster than the
+//!   commanded voltage holds is braked and the braking power goes back into the battery
+//!   (negative current: the battery charges). This is exactly the thesis's (2-64), which has
+//!   no diode.
+//!
+//! In steady state the current is positive (it balances the propeller's drag torque), so both
+//! drivers give the same steady speed, current and power; they differ only while the
+//! propeller decelerates.
+//!
+//! **Gearbox losses in both directions.** Driving (`i w > 0`) the shaft gets `eta N K_M i`;
+//! braking (`i w < 0`) the power flows from the propeller to the motor and the gearbox loses
+//! on that side too: the shaft torque is `N K_M i / eta`. Either way the gearbox dissipates
+//! `|N K_M i w| (1 - eta)` or `|N K_M i w| (1/eta - 1)` and never creates energy.
 
 use crate::error::{require_non_negative, require_positive, ModelError};
 use serde::{Deserialize, Serialize};
+
+/// How the motor driver (ESC) lets the current flow; see the module documentation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MotorDriver {
+    /// Low-side switch and freewheeling diode: current `>= 0`, no braking.
+    #[default]
+    Diode,
+    /// Half bridge with complementary PWM: the current may reverse (regenerative braking).
+    Synchronous,
+}
+
+impl MotorDriver {
+    /// The preset / FMU spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            MotorDriver::Diode => "diode",
+            MotorDriver::Synchronous => "synchronous",
+        }
+    }
+
+    /// Parses the preset / FMU spelling; the error names the allowed values.
+    pub fn from_name(name: &str) -> Result<MotorDriver, ModelError> {
+        match name {
+            "diode" => Ok(MotorDriver::Diode),
+            "synchronous" => Ok(MotorDriver::Synchronous),
+            other => Err(ModelError::invalid(
+                "motor.driver",
+                format!("{other:?} is not a driver: allowed \"diode\" or \"synchronous\""),
+            )),
+        }
+    }
+}
 
 /// Parameters of one motor + gearbox + propeller drive.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -39,6 +88,9 @@ pub struct MotorParameters {
     pub gearbox_efficiency: f64,
     /// Largest terminal voltage the driver can apply (V), normally the full battery voltage.
     pub max_voltage_v: f64,
+    /// Whether the driver can brake (current < 0); `"diode"` when a preset does not say.
+    #[serde(default)]
+    pub driver: MotorDriver,
 }
 
 impl MotorParameters {
@@ -90,7 +142,7 @@ pub struct MotorState {
 pub struct MotorOutputs {
     pub rotor_speed_rad_s: f64,
     pub current_a: f64,
-    /// Torque the gearbox delivers to the propeller shaft, `eta N K_M i` (N m).
+    /// Torque the gearbox delivers to the propeller shaft (N m), [`DcMotor::shaft_torque`].
     pub shaft_torque_n_m: f64,
     pub thrust_n: f64,
     /// `v i` at the motor terminals (W).
@@ -143,13 +195,33 @@ impl DcMotor {
     }
 
     /// Current with `L = 0` at a terminal voltage and rotor speed (A): `(v - K_E N w) / R`,
-    /// never negative (the driver's diode).
+    /// never negative with the diode driver.
     pub fn algebraic_current(&self, voltage_v: f64, rotor_speed_rad_s: f64) -> f64 {
         let p = &self.parameters;
-        // The unidirectional driver's diode: no current back into the battery.
-        ((voltage_v - p.back_emf_constant_v_s_rad * p.gear_ratio * rotor_speed_rad_s)
-            / p.resistance_ohm)
-            .max(0.0)
+        let current = (voltage_v - p.back_emf_constant_v_s_rad * p.gear_ratio * rotor_speed_rad_s)
+            / p.resistance_ohm;
+        self.driver_limited(current)
+    }
+
+    /// The current the driver lets flow: the diode blocks reverse current.
+    fn driver_limited(&self, current_a: f64) -> f64 {
+        match self.parameters.driver {
+            MotorDriver::Diode => current_a.max(0.0),
+            MotorDriver::Synchronous => current_a,
+        }
+    }
+
+    /// Torque on the propeller shaft for an armature current at a rotor speed (N m):
+    /// `eta N K_M i` while the motor drives, `N K_M i / eta` while it brakes (the gearbox
+    /// loses in the direction the power flows).
+    pub fn shaft_torque(&self, current_a: f64, rotor_speed_rad_s: f64) -> f64 {
+        let p = &self.parameters;
+        let motor_side = p.gear_ratio * p.torque_constant_n_m_a * current_a;
+        if current_a * rotor_speed_rad_s < 0.0 {
+            motor_side / p.gearbox_efficiency
+        } else {
+            motor_side * p.gearbox_efficiency
+        }
     }
 
     /// Thrust at a rotor speed and axial airspeed (m/s along the thrust axis, positive when
@@ -180,7 +252,7 @@ impl DcMotor {
             self.algebraic_current(terminal_voltage_v, speed)
         };
         let load_torque = self.load.drag_torque_coefficient_n_m_s2 * speed * speed.abs();
-        let drive_torque = p.gearbox_efficiency * p.gear_ratio * p.torque_constant_n_m_a * current;
+        let drive_torque = self.shaft_torque(current, speed);
         let speed_rate = (drive_torque - load_torque) / self.equivalent_inertia_kg_m2();
         let current_rate = if p.inductance_h > 0.0 {
             let rate = (terminal_voltage_v
@@ -188,7 +260,7 @@ impl DcMotor {
                 - p.back_emf_constant_v_s_rad * p.gear_ratio * speed)
                 / p.inductance_h;
             // The freewheeling diode: the current decays to zero and stays there.
-            if current <= 0.0 && rate < 0.0 {
+            if p.driver == MotorDriver::Diode && current <= 0.0 && rate < 0.0 {
                 0.0
             } else {
                 rate
@@ -232,7 +304,7 @@ impl DcMotor {
             state.current_a +=
                 h / 6.0 * (k1.current_a + 2.0 * k2.current_a + 2.0 * k3.current_a + k4.current_a);
             // The diode blocks reverse current (a sub-step may overshoot the zero crossing).
-            state.current_a = state.current_a.max(0.0);
+            state.current_a = self.driver_limited(state.current_a);
         }
         if self.parameters.inductance_h == 0.0 {
             state.current_a = self.algebraic_current(voltage, state.rotor_speed_rad_s);
@@ -257,10 +329,7 @@ impl DcMotor {
         MotorOutputs {
             rotor_speed_rad_s: state.rotor_speed_rad_s,
             current_a: current,
-            shaft_torque_n_m: p.gearbox_efficiency
-                * p.gear_ratio
-                * p.torque_constant_n_m_a
-                * current,
+            shaft_torque_n_m: self.shaft_torque(current, state.rotor_speed_rad_s),
             thrust_n: self.thrust(state.rotor_speed_rad_s, axial_airspeed_m_s),
             electrical_power_w: voltage * current,
             terminal_voltage_v: voltage,

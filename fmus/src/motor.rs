@@ -11,7 +11,7 @@ use fmi_export::{
     FmuModel, InstantiateContext, Logger, ModelInfo, RealRef, StateReader, StateWriter,
     StepOutcome, StrRef, Values, Variable,
 };
-use multirotor::motor::{DcMotor, MotorParameters, MotorState, PropellerLoad};
+use multirotor::motor::{DcMotor, MotorDriver, MotorParameters, MotorState, PropellerLoad};
 use multirotor::Preset;
 
 const DEFAULT_PRESET: &str = "syma-x5c";
@@ -112,6 +112,7 @@ fn propeller_values(preset: &Preset) -> [f64; 4] {
 
 pub struct Motor {
     preset: StrRef,
+    driver: StrRef,
     motor_fields: Vec<RealRef>,
     propeller_fields: Vec<RealRef>,
     advance_ratio_enabled: fmi_export::BoolRef,
@@ -136,6 +137,12 @@ impl Motor {
         let name = values.str(self.preset).to_string();
         let preset = resources::load_preset(&name, self.resource_dir.as_deref())?;
         let mut parameters = preset.motor.clone();
+        if values.was_set_str(self.driver) {
+            parameters.driver = MotorDriver::from_name(values.str(self.driver))
+                .map_err(|e| format!("parameter `driver`: {e}"))?;
+        } else {
+            values.set_str(self.driver, parameters.driver.name());
+        }
         for ((_, _, _, get, set), handle) in MOTOR_FIELDS.iter().zip(&self.motor_fields) {
             if values.was_set_real(*handle) {
                 set(&mut parameters, values.real(*handle));
@@ -214,7 +221,11 @@ impl FmuModel for Motor {
         let default = Preset::shipped(DEFAULT_PRESET).map_err(|e| e.to_string())?;
         let mut variables = vec![Variable::parameter("preset", 0.0)
             .start_str(DEFAULT_PRESET)
-            .description("Preset whose motor and propeller give the defaults (a name from resources/presets/ or a path)")];
+            .description("Preset whose motor and propeller give the defaults (a name from resources/presets/ or a path)"),
+            Variable::parameter("driver", 0.0)
+                .start_str(default.motor.driver.name())
+                .description("Motor driver: \"diode\" (low-side switch and freewheeling diode: the current never reverses, a faster propeller coasts down) or \"synchronous\" (half bridge, complementary PWM: the current may reverse, braking the propeller and charging the battery); the preset's value unless set"),
+        ];
         for (name, unit, description, get, _) in MOTOR_FIELDS {
             variables.push(
                 Variable::parameter(name, get(&default.motor))
@@ -288,13 +299,13 @@ impl FmuModel for Motor {
         variables.push(
             Variable::output("current")
                 .unit("A")
-                .description("Armature current")
+                .description("Armature current (negative while a synchronous driver brakes)")
                 .depends_on(&electrical),
         );
         variables.push(
             Variable::output("shaft_torque")
                 .unit("N.m")
-                .description("Torque the gearbox delivers to the propeller shaft, eta N K_M i")
+                .description("Torque the gearbox delivers to the propeller shaft: eta N K_M i driving, N K_M i / eta braking")
                 .depends_on(&electrical),
         );
         variables.push(Variable::output("thrust").unit("N").description("Propeller thrust b W^2 (times CT(J)/CT(0) when the advance-ratio effect is on)").depends_on(&["axial_airspeed"]));
@@ -310,6 +321,7 @@ impl FmuModel for Motor {
     fn new(ctx: &InstantiateContext) -> Result<Self, String> {
         Ok(Motor {
             preset: ctx.str("preset")?,
+            driver: ctx.str("driver")?,
             motor_fields: MOTOR_FIELDS
                 .iter()
                 .map(|f| ctx.real(f.0))
@@ -452,6 +464,7 @@ impl FmuModel for Motor {
                 quadratic,
             ]);
             writer.bool(enabled);
+            writer.bool(p.driver == MotorDriver::Synchronous);
         }
         writer.f64s(&[self.state.rotor_speed_rad_s, self.state.current_a]);
     }
@@ -462,6 +475,11 @@ impl FmuModel for Motor {
             let mut c = [0.0; 14];
             reader.f64s_into(&mut c)?;
             let enabled = reader.bool()?;
+            let driver = if reader.bool()? {
+                MotorDriver::Synchronous
+            } else {
+                MotorDriver::Diode
+            };
             let parameters = MotorParameters {
                 resistance_ohm: c[0],
                 inductance_h: c[1],
@@ -471,6 +489,7 @@ impl FmuModel for Motor {
                 gear_ratio: c[5],
                 gearbox_efficiency: c[6],
                 max_voltage_v: c[7],
+                driver,
             };
             let load = PropellerLoad {
                 thrust_coefficient_n_s2: c[8],
