@@ -384,6 +384,190 @@ pub fn log_to_csv(log: &[LogRecord], rotors: usize) -> String {
 }
 
 // ---------------------------------------------------------------------------------------
+// The co-simulation master's ordering, in process
+// ---------------------------------------------------------------------------------------
+
+/// Time constant of the controller's filter on the measured battery voltage (s): the
+/// controller FMUs' default `supply_filter_time_constant`. Long enough to smooth the sag of
+/// each motor inrush, short against the attitude loop, so the rotor speed limits the
+/// allocation plans with follow the sag within a step response.
+pub const SUPPLY_FILTER_TIME_CONSTANT_S: f64 = 0.05;
+
+/// RK4 step limit of the Motor FMU (s): 4 sub-steps per millisecond.
+pub const MOTOR_MAX_STEP_S: f64 = 1e-3 / 4.0;
+
+/// The closed loop of a shipped system (controller, one motor per rotor, battery, plant, each
+/// a separate FMU) computed in process with exactly the sample-and-hold ordering of the
+/// co-simulation master (`cosim`, Gauss-Seidel over the feedthrough, then `fmi2DoStep` on
+/// every component) — unlike [`ClosedLoop`], which integrates the motors first and hands the
+/// plant their mean speed over the period. At a communication point `t_k`:
+/// 1. outputs without feedthrough, from the states: plant state; battery voltage
+///    `OCV(soc) - R_int (i_{k-1} + i_{k-2})/2` (the Battery FMU's sag current);
+/// 2. controller (feedthrough): rotor speed limits from the low-pass filtered battery voltage,
+///    rotor speed references, voltages through the steady-state inverse;
+/// 3. motor currents (feedthrough) at those voltages, clamped to the battery voltage;
+/// 4. `fmi2DoStep`: controller integrators and the voltage filter advance; each motor is
+///    integrated with its voltage and supply held; the battery counts the charge of the
+///    currents of step 3, held; the plant is integrated with the rotor speeds of `t_k`, held.
+///
+/// The measured state goes through the same numbers the plant FMU outputs and the controller
+/// FMU reads (position, attitude quaternion renormalised, world velocity, body rates), so
+/// with the same step this reproduces the master's run of the same system bit for bit
+/// (test: `master/tests/shipped_systems.rs`).
+pub struct MasterOrderLoop {
+    pub plant: Multirotor,
+    pub controller: Box<dyn Controller>,
+    pub vehicle: Vehicle,
+    motors: Vec<DcMotor>,
+    pub motor_states: Vec<MotorState>,
+    pub state_of_charge: f64,
+    /// Energy drawn from the battery so far, `sum v_terminal i h` (J; net: braking charges).
+    pub energy_j: f64,
+    held_current_a: f64,
+    previous_current_a: f64,
+    filtered_supply_v: f64,
+    /// Communication step (s).
+    pub step_s: f64,
+    /// The controller's `supply_filter_time_constant` (s).
+    pub supply_filter_time_constant_s: f64,
+    steps: u64,
+    limits: Vec<f64>,
+    voltages: Vec<f64>,
+    speeds: Vec<f64>,
+}
+
+impl MasterOrderLoop {
+    /// Starts at `initial` with the motors at `rotor_speeds_start_rad_s` and a full-rest
+    /// battery (no current before t = 0), as the shipped systems do.
+    pub fn new(
+        vehicle: &Vehicle,
+        controller: Box<dyn Controller>,
+        initial: RigidBodyState,
+        rotor_speeds_start_rad_s: &[f64],
+        step_s: f64,
+    ) -> Result<MasterOrderLoop, ModelError> {
+        crate::error::require_positive("simulation.step_s", step_s)?;
+        let n = vehicle.airframe.rotor_count();
+        let motors = (0..n)
+            .map(|i| crate::trim::motor_for_rotor(vehicle, i))
+            .collect::<Result<Vec<_>, _>>()?;
+        let state_of_charge = vehicle.battery.parameters.initial_state_of_charge;
+        let motor_states = motors
+            .iter()
+            .zip(rotor_speeds_start_rad_s)
+            .map(|(_, &speed)| MotorState {
+                rotor_speed_rad_s: speed,
+                current_a: 0.0,
+            })
+            .collect();
+        Ok(MasterOrderLoop {
+            plant: Multirotor::new(vehicle.airframe.clone(), initial),
+            controller,
+            vehicle: vehicle.clone(),
+            motors,
+            motor_states,
+            state_of_charge,
+            energy_j: 0.0,
+            held_current_a: 0.0,
+            previous_current_a: 0.0,
+            filtered_supply_v: vehicle.battery.terminal_voltage(state_of_charge, 0.0),
+            step_s,
+            supply_filter_time_constant_s: SUPPLY_FILTER_TIME_CONSTANT_S,
+            steps: 0,
+            limits: vec![0.0; n],
+            voltages: vec![0.0; n],
+            speeds: vec![0.0; n],
+        })
+    }
+
+    /// Hovering level at `altitude_m` above the origin with the motors at the hover trim
+    /// speeds: the start of the shipped step-test systems.
+    pub fn hovering(
+        vehicle: &Vehicle,
+        controller: Box<dyn Controller>,
+        altitude_m: f64,
+        step_s: f64,
+    ) -> Result<MasterOrderLoop, ModelError> {
+        let speeds = crate::trim::hover(vehicle)?.rotor_speeds_rad_s;
+        let initial = RigidBodyState::at_rest(Vector3::new(0.0, 0.0, altitude_m), 0.0, 0.0, 0.0);
+        MasterOrderLoop::new(vehicle, controller, initial, &speeds, step_s)
+    }
+
+    pub fn time_s(&self) -> f64 {
+        self.steps as f64 * self.step_s
+    }
+
+    /// The battery's terminal voltage output at the present point (V).
+    pub fn battery_voltage_v(&self) -> f64 {
+        self.vehicle.battery.terminal_voltage(
+            self.state_of_charge,
+            0.5 * (self.held_current_a + self.previous_current_a),
+        )
+    }
+
+    /// The state as the controller FMU reconstructs it from the plant FMU's outputs.
+    pub fn measured_state(&self) -> RigidBodyState {
+        let s = &self.plant.state;
+        let attitude = nalgebra::UnitQuaternion::from_quaternion(*s.attitude.quaternion());
+        RigidBodyState {
+            position_m: s.position_m,
+            attitude,
+            velocity_body_m_s: attitude.inverse() * s.velocity_world_m_s(),
+            angular_velocity_body_rad_s: s.angular_velocity_body_rad_s,
+        }
+    }
+
+    /// One communication step from the present point with the reference output there.
+    pub fn step(&mut self, reference: &Reference) {
+        let h = self.step_s;
+        let supply = self.battery_voltage_v();
+        let filtered = self.filtered_supply_v;
+        for (limit, motor) in self.limits.iter_mut().zip(&self.motors) {
+            *limit = motor.steady_speed(motor.terminal_voltage(filtered, filtered));
+        }
+        self.controller.set_rotor_speed_limits(&self.limits);
+        let measured = self.measured_state();
+        let references = self.controller.update(h, &measured, reference);
+        for ((voltage, motor), speed) in self.voltages.iter_mut().zip(&self.motors).zip(&references)
+        {
+            *voltage = motor
+                .steady_voltage(speed.max(0.0))
+                .clamp(0.0, motor.parameters.max_voltage_v);
+        }
+        // The plant clamps its rotor speed inputs to [0, max_speed].
+        let max_speed = self.plant.airframe.rotors[0].max_speed_rad_s;
+        let mut total_current = 0.0;
+        for (((motor, state), &voltage), speed) in self
+            .motors
+            .iter()
+            .zip(self.motor_states.iter_mut())
+            .zip(&self.voltages)
+            .zip(self.speeds.iter_mut())
+        {
+            total_current += motor.outputs(state, voltage, supply, 0.0).current_a;
+            *speed = state.rotor_speed_rad_s.clamp(0.0, max_speed);
+            let substeps = crate::dynamics::substep_count(h, MOTOR_MAX_STEP_S);
+            motor.step(state, voltage, supply, h, substeps);
+        }
+        self.filtered_supply_v += (1.0 - (-h / self.supply_filter_time_constant_s).exp())
+            * (supply - self.filtered_supply_v);
+        let battery = &self.vehicle.battery;
+        self.energy_j +=
+            battery.terminal_voltage(self.state_of_charge, total_current) * total_current * h;
+        self.state_of_charge = battery.step(self.state_of_charge, total_current, h);
+        self.previous_current_a = self.held_current_a;
+        self.held_current_a = total_current;
+        let inputs = PlantInputs {
+            rotor_speeds_rad_s: self.speeds.clone(),
+            wind_world_m_s: Vector3::zeros(),
+        };
+        self.plant
+            .advance(&inputs, h, crate::dynamics::DEFAULT_MAX_STEP_S);
+        self.steps += 1;
+    }
+}
+
+// ---------------------------------------------------------------------------------------
 // Step tests
 // ---------------------------------------------------------------------------------------
 

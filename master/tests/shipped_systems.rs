@@ -253,3 +253,121 @@ fn a_pythonfmu_controller_flies_our_quadrotor_plant() {
     assert!(reach.is_some_and(|r| r < 3.0), "reach {reach:?}");
     assert!(tilt < 1e-6, "tilt {tilt}");
 }
+
+/// The six-motor x step through our master at a communication step equal to the plant's
+/// internal step (1 ms, one RK4 step per communication step) against the same equations in
+/// process with the master's sample-and-hold ordering
+/// (`multirotor::simulation::MasterOrderLoop`: controller sampled on the plant outputs at
+/// `t_k`, motor currents at those voltages, battery charge from those currents, plant with
+/// the rotor speeds of `t_k` held). Both call the same functions on the same numbers in the
+/// same order, and the CSV holds every f64 exactly (`{:?}`), so the agreement is bit for bit.
+#[test]
+fn the_master_at_the_internal_step_equals_the_in_process_loop() {
+    use multirotor::control::{ThesisSixMotorController, ThesisSixMotorGains};
+    use multirotor::dynamics::DEFAULT_MAX_STEP_S;
+    use multirotor::simulation::{MasterOrderLoop, START_ALTITUDE_M, STEP_TIME_S};
+    let Some(_) = fmus("in-process equality") else {
+        return;
+    };
+    let spec = cosim::shipped::step_tests()
+        .into_iter()
+        .find(|s| s.name() == "six-motor-x-step")
+        .unwrap();
+    let system = manifest().join("../systems/six-motor-x-step.ssd");
+    let dir = scratch("shipped-in-process");
+    let out = dir.join("x.csv");
+    let h = DEFAULT_MAX_STEP_S;
+    run_ours(&system, &out, &["--step", &h.to_string()]);
+    let csv = read_csv(&out);
+    assert_eq!(multirotor::simulation::STEP_TEST_DURATION_S, 6.0);
+
+    let vehicle = multirotor::Preset::shipped(spec.vehicle.preset())
+        .unwrap()
+        .build()
+        .unwrap();
+    let controller =
+        ThesisSixMotorController::new(&vehicle.airframe, ThesisSixMotorGains::thesis()).unwrap();
+    let mut reference_loop =
+        MasterOrderLoop::hovering(&vehicle, Box::new(controller), START_ALTITUDE_M, h).unwrap();
+    let names = [
+        "plant.x",
+        "plant.y",
+        "plant.z",
+        "plant.qw",
+        "plant.qx",
+        "plant.qy",
+        "plant.qz",
+        "plant.vx",
+        "plant.vz",
+        "plant.q",
+        "battery.voltage",
+        "battery.energy_drawn",
+        "motor_1.rotor_speed",
+        "motor_5.rotor_speed",
+    ];
+    let columns: Vec<Vec<(f64, f64)>> = names.iter().map(|n| column(&csv, n)).collect();
+    let rows = columns[0].len();
+    assert!(rows >= 6000, "{rows} rows");
+    let mut worst: f64 = 0.0;
+    let mut largest_x: f64 = 0.0;
+    for k in 0..rows {
+        let s = reference_loop.plant.state;
+        let q = s.attitude.quaternion();
+        let v = s.velocity_world_m_s();
+        let speeds = &reference_loop.motor_states;
+        let ours = [
+            s.position_m.x,
+            s.position_m.y,
+            s.position_m.z,
+            q.w,
+            q.i,
+            q.j,
+            q.k,
+            v.x,
+            v.z,
+            s.angular_velocity_body_rad_s.y,
+            reference_loop.battery_voltage_v(),
+            reference_loop.energy_j,
+            speeds[0].rotor_speed_rad_s,
+            speeds[4].rotor_speed_rad_s,
+        ];
+        for (name, (column, value)) in names.iter().zip(columns.iter().zip(ours)) {
+            let (t, master) = column[k];
+            assert!((t - k as f64 * h).abs() < 1e-9, "row {k}: t = {t}");
+            let d = (master - value).abs();
+            worst = worst.max(d);
+            assert!(
+                d == 0.0,
+                "{name} at t = {t}: master {master:?}, in process {value:?} (|diff| {d:e})"
+            );
+        }
+        largest_x = largest_x.max(s.position_m.x.abs());
+        if k + 1 == rows {
+            break;
+        }
+        // The StepReference output at t_k: the value it wrote in its step to t_k.
+        let reference_time = if k == 0 {
+            f64::NEG_INFINITY
+        } else {
+            (k - 1) as f64 * h + h
+        };
+        let mut reference =
+            multirotor::control::Reference::position(0.0, 0.0, START_ALTITUDE_M, 0.0);
+        if reference_time >= STEP_TIME_S - 1e-12 {
+            reference.x_m = spec.target;
+        }
+        if k + 2 == rows {
+            // The master shortens the last step to land on the stop time exactly.
+            reference_loop.step_s = 6.0 - k as f64 * h;
+        }
+        reference_loop.step(&reference);
+    }
+    eprintln!(
+        "six-motor x step, {rows} points at h = {h} s: master vs in-process MasterOrderLoop, largest |diff| {worst:e} over {} columns (x reaches {largest_x:.3} m)",
+        names.len()
+    );
+    assert!(
+        largest_x > 0.5 * spec.target.abs(),
+        "the step did not move the vehicle"
+    );
+}
