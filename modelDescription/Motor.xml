@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Motor" guid="{2f7b8795-e18b-392c-04fe-733703da870c}" description="DC motor with gearbox and propeller (thesis 2-47..2-66): voltage in; rotor speed, current, shaft torque, thrust and electrical power out; optional inductance; terminal voltage clamped to the supply" author="multirotor-fmu developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="fmi-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="Motor" guid="{563b61e2-ceca-ba03-6183-2bc2fad532a8}" description="DC motor with gearbox and propeller (thesis 2-47..2-66): voltage in; rotor speed, current, shaft torque, thrust and electrical power out; optional inductance; terminal voltage clamped to the supply" author="multirotor-fmu developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="fmi-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="Motor" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="Ohm">
@@ -67,116 +67,120 @@
       <String start="syma-x5c"/>
     </ScalarVariable>
     <!-- Index 2 -->
+    <ScalarVariable name="driver" valueReference="1" description="Motor driver: &quot;diode&quot; (low-side switch and freewheeling diode: the current never reverses, a faster propeller coasts down) or &quot;synchronous&quot; (half bridge, complementary PWM: the current may reverse, braking the propeller and charging the battery); the preset&apos;s value unless set" causality="parameter" variability="fixed">
+      <String start="synchronous"/>
+    </ScalarVariable>
+    <!-- Index 3 -->
     <ScalarVariable name="resistance" valueReference="0" description="R: armature resistance" causality="parameter" variability="fixed">
       <Real unit="Ohm" min="0" start="0.471"/>
     </ScalarVariable>
-    <!-- Index 3 -->
+    <!-- Index 4 -->
     <ScalarVariable name="inductance" valueReference="1" description="L: armature inductance (0: current algebraic, the thesis&apos;s model)" causality="parameter" variability="fixed">
       <Real unit="H" min="0" start="0"/>
     </ScalarVariable>
-    <!-- Index 4 -->
+    <!-- Index 5 -->
     <ScalarVariable name="back_emf_constant" valueReference="2" description="K_E: back-EMF constant" causality="parameter" variability="fixed">
       <Real unit="V.s/rad" min="0" start="0.00034"/>
     </ScalarVariable>
-    <!-- Index 5 -->
+    <!-- Index 6 -->
     <ScalarVariable name="torque_constant" valueReference="3" description="K_M: torque constant" causality="parameter" variability="fixed">
       <Real unit="N.m/A" min="0" start="0.00034"/>
     </ScalarVariable>
-    <!-- Index 6 -->
+    <!-- Index 7 -->
     <ScalarVariable name="motor_inertia" valueReference="4" description="J_M: motor rotor inertia" causality="parameter" variability="fixed">
       <Real unit="kg.m2" min="0" start="5e-9"/>
     </ScalarVariable>
-    <!-- Index 7 -->
+    <!-- Index 8 -->
     <ScalarVariable name="gear_ratio" valueReference="5" description="N = motor speed / propeller speed" causality="parameter" variability="fixed">
       <Real unit="1" min="0" start="6.2"/>
     </ScalarVariable>
-    <!-- Index 8 -->
+    <!-- Index 9 -->
     <ScalarVariable name="gearbox_efficiency" valueReference="6" description="eta: gearbox efficiency (0, 1]" causality="parameter" variability="fixed">
       <Real unit="1" min="0" start="0.9"/>
     </ScalarVariable>
-    <!-- Index 9 -->
+    <!-- Index 10 -->
     <ScalarVariable name="max_voltage" valueReference="7" description="Largest terminal voltage the driver applies" causality="parameter" variability="fixed">
       <Real unit="V" min="0" start="4.2"/>
     </ScalarVariable>
-    <!-- Index 10 -->
+    <!-- Index 11 -->
     <ScalarVariable name="thrust_coefficient" valueReference="8" description="b: thrust = b W^2 (static)" causality="parameter" variability="fixed">
       <Real unit="N.s2" min="0" start="2.4e-7"/>
     </ScalarVariable>
-    <!-- Index 11 -->
+    <!-- Index 12 -->
     <ScalarVariable name="drag_torque_coefficient" valueReference="9" description="d: propeller torque = d W^2" causality="parameter" variability="fixed">
       <Real unit="N.m.s2" min="0" start="1.44e-9"/>
     </ScalarVariable>
-    <!-- Index 12 -->
+    <!-- Index 13 -->
     <ScalarVariable name="propeller_inertia" valueReference="10" description="J_P: propeller inertia" causality="parameter" variability="fixed">
       <Real unit="kg.m2" min="0" start="6e-7"/>
     </ScalarVariable>
-    <!-- Index 13 -->
+    <!-- Index 14 -->
     <ScalarVariable name="propeller_diameter" valueReference="11" description="Propeller diameter (advance ratio)" causality="parameter" variability="fixed">
       <Real unit="m" min="0" start="0.085"/>
     </ScalarVariable>
-    <!-- Index 14 -->
+    <!-- Index 15 -->
     <ScalarVariable name="advance_ratio_enabled" valueReference="0" description="Thrust falls with the advance ratio J: CT(J)/CT(0) = 1 + c1 J + c2 J^2" causality="parameter" variability="fixed">
       <Boolean start="false"/>
     </ScalarVariable>
-    <!-- Index 15 -->
+    <!-- Index 16 -->
     <ScalarVariable name="advance_ratio_ct_linear" valueReference="12" description="c1" causality="parameter" variability="fixed">
       <Real unit="1" start="0"/>
     </ScalarVariable>
-    <!-- Index 16 -->
+    <!-- Index 17 -->
     <ScalarVariable name="advance_ratio_ct_quadratic" valueReference="13" description="c2" causality="parameter" variability="fixed">
       <Real unit="1" start="0"/>
     </ScalarVariable>
-    <!-- Index 17 -->
+    <!-- Index 18 -->
     <ScalarVariable name="rotor_speed_start" valueReference="14" description="Initial propeller speed" causality="parameter" variability="fixed">
       <Real unit="rad/s" min="0" start="0"/>
     </ScalarVariable>
-    <!-- Index 18 -->
+    <!-- Index 19 -->
     <ScalarVariable name="voltage" valueReference="15" description="Commanded terminal voltage (clamped to [0, min(supply_voltage, max_voltage)])" causality="input" variability="continuous">
       <Real unit="V" min="0" max="4.2" start="0"/>
     </ScalarVariable>
-    <!-- Index 19 -->
+    <!-- Index 20 -->
     <ScalarVariable name="supply_voltage" valueReference="16" description="Battery terminal voltage available to the driver" causality="input" variability="continuous">
       <Real unit="V" min="0" start="4.2"/>
     </ScalarVariable>
-    <!-- Index 20 -->
+    <!-- Index 21 -->
     <ScalarVariable name="axial_airspeed" valueReference="17" description="Airspeed along the thrust axis into the propeller (advance ratio)" causality="input" variability="continuous">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
-    <!-- Index 21 -->
+    <!-- Index 22 -->
     <ScalarVariable name="rotor_speed" valueReference="18" description="Propeller speed" causality="output" variability="continuous">
       <Real unit="rad/s"/>
     </ScalarVariable>
-    <!-- Index 22 -->
-    <ScalarVariable name="current" valueReference="19" description="Armature current" causality="output" variability="continuous">
+    <!-- Index 23 -->
+    <ScalarVariable name="current" valueReference="19" description="Armature current (negative while a synchronous driver brakes)" causality="output" variability="continuous">
       <Real unit="A"/>
     </ScalarVariable>
-    <!-- Index 23 -->
-    <ScalarVariable name="shaft_torque" valueReference="20" description="Torque the gearbox delivers to the propeller shaft, eta N K_M i" causality="output" variability="continuous">
+    <!-- Index 24 -->
+    <ScalarVariable name="shaft_torque" valueReference="20" description="Torque the gearbox delivers to the propeller shaft: eta N K_M i driving, N K_M i / eta braking" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- Index 24 -->
+    <!-- Index 25 -->
     <ScalarVariable name="thrust" valueReference="21" description="Propeller thrust b W^2 (times CT(J)/CT(0) when the advance-ratio effect is on)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- Index 25 -->
+    <!-- Index 26 -->
     <ScalarVariable name="electrical_power" valueReference="22" description="Terminal voltage times current" causality="output" variability="continuous">
       <Real unit="W"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="21" dependencies=""/>
-      <Unknown index="22" dependencies="18 19" dependenciesKind="dependent dependent"/>
-      <Unknown index="23" dependencies="18 19" dependenciesKind="dependent dependent"/>
-      <Unknown index="24" dependencies="20" dependenciesKind="dependent"/>
-      <Unknown index="25" dependencies="18 19" dependenciesKind="dependent dependent"/>
+      <Unknown index="22" dependencies=""/>
+      <Unknown index="23" dependencies="19 20" dependenciesKind="dependent dependent"/>
+      <Unknown index="24" dependencies="19 20" dependenciesKind="dependent dependent"/>
+      <Unknown index="25" dependencies="21" dependenciesKind="dependent"/>
+      <Unknown index="26" dependencies="19 20" dependenciesKind="dependent dependent"/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="21"/>
       <Unknown index="22"/>
       <Unknown index="23"/>
       <Unknown index="24"/>
       <Unknown index="25"/>
+      <Unknown index="26"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

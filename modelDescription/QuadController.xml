@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="QuadController" guid="{916b7901-2846-fd87-b813-f08451cfa59d}" description="Flight controller for the Quadrotor plant: the thesis&apos;s PD law (law = &quot;thesis&quot;) or the cascaded position controller (law = &quot;cascaded&quot;), allocation through the airframe&apos;s E_B pseudo-inverse; outputs motor voltages and rotor speed references" author="multirotor-fmu developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="fmi-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="QuadController" guid="{4c477a11-fb8e-3edc-6ae5-f6d80c1d817c}" description="Flight controller for the Quadrotor plant: the thesis&apos;s PD law (law = &quot;thesis&quot;) or the cascaded position controller (law = &quot;cascaded&quot;), allocation through the airframe&apos;s E_B pseudo-inverse; outputs motor voltages and rotor speed references" author="multirotor-fmu developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="fmi-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="QuadController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m/s">
@@ -148,7 +148,7 @@
     </ScalarVariable>
     <!-- Index 28 -->
     <ScalarVariable name="supply_filter_time_constant" valueReference="25" description="Time constant of the first-order filter on the measured battery voltage" causality="parameter" variability="fixed">
-      <Real unit="s" min="1e-6" start="0.5"/>
+      <Real unit="s" min="1e-6" start="0.05"/>
     </ScalarVariable>
     <!-- Index 29 -->
     <ScalarVariable name="voltage_1" valueReference="26" description="Terminal voltage command for motor 1" causality="output" variability="continuous">

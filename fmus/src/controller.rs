@@ -203,7 +203,11 @@ pub struct ControllerModel<A: ControllerChoice> {
     supply_filter_time_constant: RealRef,
     /// The battery voltage as the controller measures it: low-pass filtered, as flight
     /// controllers do. The rotor speed limits follow from it; with the raw voltage the limits
-    /// would follow the sag of each inrush and chatter between full and zero command.
+    /// would follow the sag of each inrush and chatter between full and zero command. The
+    /// filter must still be fast against the attitude loop (0.05 s by default): with 0.5 s
+    /// the limits stayed at the unsagged voltage through a step, the allocation planned with
+    /// rotor speeds the drives could not reach, and the moments were lost (six-motor roll
+    /// step 191 % overshoot, quadrotor pitch 14.6 %; 39 % and 0.1 % at 0.05 s).
     filtered_supply_v: f64,
     _airframe: PhantomData<A>,
 }
@@ -340,12 +344,13 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
                 .description("Battery voltage: its low-pass filtered value limits the rotor speeds the allocation may ask for"),
         );
         variables.push(
-            Variable::parameter("supply_filter_time_constant", 0.5)
-                .unit("s")
-                .min(1e-6)
-                .description(
-                    "Time constant of the first-order filter on the measured battery voltage",
-                ),
+            Variable::parameter(
+                "supply_filter_time_constant",
+                multirotor::simulation::SUPPLY_FILTER_TIME_CONSTANT_S,
+            )
+            .unit("s")
+            .min(1e-6)
+            .description("Time constant of the first-order filter on the measured battery voltage"),
         );
         let mut all_inputs: Vec<&str> = STATE_INPUT_NAMES.to_vec();
         all_inputs.extend(REFERENCE_INPUTS.iter().map(|i| i.0));
