@@ -128,6 +128,9 @@ impl FmuModel for StepReference {
     }
 }
 
+/// How far below the floor the landing phase puts the height reference (m).
+pub const LANDING_TARGET_BELOW_FLOOR_M: f64 = 0.3;
+
 /// Phases of the mission.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(i32)]
@@ -199,7 +202,10 @@ impl MissionPlanner {
             Phase::OrientToB => (ax, ay, altitude, heading),
             Phase::Cruise => (bx, by, altitude, heading),
             Phase::OrientAtB => (bx, by, altitude, 0.0),
-            Phase::Land | Phase::Landed => (bx, by, 0.0, 0.0),
+            // A target below the floor: the descent command stays at
+            // `Kp * LANDING_TARGET_BELOW_FLOOR_M` (0.3 m/s) down to the touchdown, instead of
+            // decaying exponentially towards z = 0 (which never quite touches).
+            Phase::Land | Phase::Landed => (bx, by, -LANDING_TARGET_BELOW_FLOOR_M, 0.0),
         };
         for (handle, value) in self.outputs.iter().zip([x, y, z, 0.0, 0.0, yaw]) {
             values.set_real(*handle, value);

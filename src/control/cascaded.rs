@@ -74,6 +74,10 @@ pub struct CascadedGains {
     pub rate_ki: [f64; 3],
     /// Clamp of the rate integrators (rad/s^2).
     pub rate_integral_limit_rad_s2: [f64; 3],
+    /// Yaw deceleration the attitude loop plans for when it approaches the heading
+    /// (rad/s^2): the yaw rate command is `min(Ka |e|, sqrt(2 a |e|), max_rate)`, so a turn
+    /// stops on the heading with the little yaw moment the rotors' drag torques give.
+    pub yaw_braking_acceleration_rad_s2: f64,
     /// Part of the pushers' capacity the position loop may use (0..1].
     pub pusher_fraction: f64,
     /// With pushers: forward force beyond their capacity is not made up by tilting (the
@@ -104,10 +108,11 @@ impl Default for CascadedGains {
             velocity_integral_limit_vertical_m_s2: 6.0,
             max_tilt_rad: 35f64.to_radians(),
             attitude_kp: [8.0, 8.0, 4.0],
-            max_rate_rad_s: [6.0, 6.0, 3.0],
+            max_rate_rad_s: [6.0, 6.0, 2.0],
             rate_kp: [25.0, 25.0, 15.0],
-            rate_ki: [10.0, 10.0, 5.0],
-            rate_integral_limit_rad_s2: [20.0, 20.0, 10.0],
+            rate_ki: [10.0, 10.0, 1.0],
+            rate_integral_limit_rad_s2: [20.0, 20.0, 2.0],
+            yaw_braking_acceleration_rad_s2: 1.0,
             pusher_fraction: 0.9,
             pushers_only_forward: true,
         }
@@ -127,6 +132,10 @@ impl CascadedGains {
             ("velocity_kp_vertical", self.velocity_kp_vertical),
             ("max_tilt_rad", self.max_tilt_rad),
             ("pusher_fraction", self.pusher_fraction),
+            (
+                "yaw_braking_acceleration_rad_s2",
+                self.yaw_braking_acceleration_rad_s2,
+            ),
         ];
         for (name, value) in positive {
             require_gain(name, value)?;
@@ -197,6 +206,12 @@ pub struct CascadedController {
     inertia: Matrix3<f64>,
     allocator: Allocator,
     pusher_capacity_n: f64,
+    /// `pinv` of the allocation rows, rotor-major (`pinv[i * axes + k]`), kept here so that
+    /// the pusher force can be fitted to the rotors' bounds without allocating per update.
+    pseudo_inverse: Vec<f64>,
+    /// Present `W_max,i^2` (from [`Controller::set_rotor_speed_limits`]) and the rated ones.
+    upper: Vec<f64>,
+    rated_upper: Vec<f64>,
     velocity_integral: Vector3<f64>,
     rate_integral: Vector3<f64>,
     /// Saturation flags of the previous update (they gate the integrators).
@@ -239,6 +254,15 @@ impl CascadedController {
         } else {
             0.0
         };
+        let pinv = allocator.pseudo_inverse();
+        let pseudo_inverse = (0..pinv.nrows())
+            .flat_map(|i| (0..pinv.ncols()).map(move |k| pinv[(i, k)]))
+            .collect();
+        let rated_upper: Vec<f64> = airframe
+            .rotors
+            .iter()
+            .map(|r| r.max_speed_rad_s * r.max_speed_rad_s)
+            .collect();
         Ok(CascadedController {
             gains,
             mass_kg: airframe.mass_kg,
@@ -246,6 +270,9 @@ impl CascadedController {
             inertia: airframe.inertia_kg_m2,
             allocator,
             pusher_capacity_n,
+            pseudo_inverse,
+            upper: rated_upper.clone(),
+            rated_upper,
             velocity_integral: Vector3::zeros(),
             rate_integral: Vector3::zeros(),
             tilt_limited: false,
@@ -292,6 +319,11 @@ impl CascadedController {
 /// for the attitude loop.
 const THRUST_RESERVE: f64 = 0.75;
 
+/// Part of each rotor's present `W_max^2` that thrust, roll, pitch and the pushers' force
+/// (with the lifting rotors' compensation of the pushers' pitch moment) may use together;
+/// the rest is left for yaw, which the allocation gives up first.
+const PUSHER_HEADROOM: f64 = 0.9;
+
 impl Controller for CascadedController {
     fn update(&mut self, dt_s: f64, state: &RigidBodyState, reference: &Reference) -> Vec<f64> {
         let g = self.gains.clone();
@@ -321,8 +353,16 @@ impl Controller for CascadedController {
             g.velocity_integral_limit_horizontal_m_s2,
             g.velocity_integral_limit_vertical_m_s2,
         );
-        let saturated = self.tilt_limited || self.primary_saturated;
+        // The horizontal integrators stop while the tilt (or the pushers) limit the horizontal
+        // force; the vertical one only while the thrust itself saturates: altitude has
+        // priority, and a tilt limit in a long acceleration must not freeze a height error.
+        let horizontal_saturated = self.tilt_limited || self.primary_saturated;
         for k in 0..3 {
+            let saturated = if k == 2 {
+                self.primary_saturated
+            } else {
+                horizontal_saturated
+            };
             self.velocity_integral[k] = integrate(
                 self.velocity_integral[k],
                 ki[k] * velocity_error[k] * dt_s,
@@ -397,6 +437,12 @@ impl Controller for CascadedController {
             rate_command[k] = (g.attitude_kp[k] * error_vector[k])
                 .clamp(-g.max_rate_rad_s[k], g.max_rate_rad_s[k]);
         }
+        // Yaw: the rotors' drag torques give little yaw acceleration (about 2-4 rad/s^2 on
+        // the 100 g presets, less with a sagging battery), so a linear law overshoots a large
+        // turn; the command is shaped so that the yaw rate can be braked to zero on the heading.
+        let yaw_error = error_vector[2];
+        let yaw_limit = (2.0 * g.yaw_braking_acceleration_rad_s2 * yaw_error.abs()).sqrt();
+        rate_command[2] = rate_command[2].clamp(-yaw_limit, yaw_limit);
         // The quaternion error contains the heading error; the sign choice above takes the
         // shortest way round.
 
@@ -420,6 +466,45 @@ impl Controller for CascadedController {
             Vector3::from_fn(|k, _| g.rate_kp[k] * rate_error[k]) + self.rate_integral;
         let torque = self.inertia * angular_acceleration + omega.cross(&(self.inertia * omega));
         let thrust = rotor_force.dot(&body_z).max(0.0);
+
+        // Pushers after altitude and attitude: the pushers' force (and the lifting rotors'
+        // compensation of its pitch moment) may only use what thrust, roll and pitch leave
+        // inside every rotor's present speed limit. `W^2(s) = base + s W^2_push` is linear in
+        // the pushers' share `s`; the largest `s` in [0, 1] that fits, in closed form.
+        let mut pusher_limited = false;
+        if let Some(fx) = self.allocator.index_of(WrenchAxis::Fx) {
+            if pusher_force > 0.0 {
+                let axes = self.allocator.axes();
+                let k_count = axes.len();
+                let mut scale: f64 = 1.0;
+                for (i, upper) in self.upper.iter().enumerate() {
+                    let row = &self.pseudo_inverse[i * k_count..(i + 1) * k_count];
+                    let mut base = 0.0;
+                    for (k, axis) in axes.iter().enumerate() {
+                        base += row[k]
+                            * match axis {
+                                WrenchAxis::Fz => thrust,
+                                WrenchAxis::Mx => torque.x,
+                                WrenchAxis::My => torque.y,
+                                _ => 0.0,
+                            };
+                    }
+                    let push = row[fx] * pusher_force;
+                    let bound = PUSHER_HEADROOM * upper;
+                    // Shares at the round-off of the pseudo-inverse do not bound the force.
+                    if push > 1e-9 * bound {
+                        scale = scale.min(((bound - base) / push).max(0.0));
+                    } else if push < -1e-9 * bound {
+                        scale = scale.min((base / -push).max(0.0));
+                    }
+                }
+                if scale < 1.0 {
+                    pusher_force *= scale;
+                    pusher_limited = true;
+                }
+            }
+        }
+        let tilt_limited = tilt_limited || pusher_limited;
 
         // Allocation.
         let demand: Vec<f64> = self
@@ -490,5 +575,19 @@ impl Controller for CascadedController {
 
     fn set_rotor_speed_limits(&mut self, limits_rad_s: &[f64]) {
         self.allocator.set_speed_limits(limits_rad_s);
+        // The same rule as the allocator's: a limit above the rated one leaves the rated one.
+        for ((upper, rated), limit) in self
+            .upper
+            .iter_mut()
+            .zip(&self.rated_upper)
+            .zip(limits_rad_s)
+        {
+            let squared = limit * limit;
+            *upper = if limit.is_finite() && *limit > 0.0 && squared < *rated {
+                squared
+            } else {
+                *rated
+            };
+        }
     }
 }
