@@ -458,3 +458,115 @@ fn wrap_angle_is_in_range() {
         );
     }
 }
+
+/// The thesis's mission (1-7) with DC motors and battery, in process with the master's
+/// ordering (`MasterOrderLoop`; the shipped mission systems run the same code): take off to
+/// 5 m at A, face B (100 m along +y), fly, face +x, land. Asserts what the flight must do, not
+/// tuned numbers: no floor contact and at most 0.5 m off the cruise height from the start of
+/// the cruise to the landing phase (before the turn to B was not braked and both vehicles hit
+/// the floor there), arrival at B, a level six-motor cruise on its pushers, and a six-motor
+/// cruise at least as fast as the quadrotor's (the design's purpose). The energy drawn is
+/// between the hover energy over the mission time and the full-throttle electrical power
+/// of every motor over that time.
+#[test]
+fn missions_hold_height_through_the_cruise_and_the_six_motor_cruises_faster() {
+    use multirotor::simulation::MasterOrderLoop;
+    let fly = |name: &str| {
+        let v = vehicle(name);
+        let n = v.airframe.rotor_count();
+        let controller = CascadedController::new(&v.airframe, CascadedGains::default()).unwrap();
+        let mut l = MasterOrderLoop::new(
+            &v,
+            Box::new(controller),
+            hover_state(0.0),
+            &vec![0.0; n],
+            1e-3,
+        )
+        .unwrap();
+        let heading = std::f64::consts::FRAC_PI_2;
+        let (mut phase, mut cruise, mut arrival) = (0, (0.0, 0.0), None);
+        let (mut height_error, mut max_pitch, mut top_speed): (f64, f64, f64) = (0.0, 0.0, 0.0);
+        while l.time_s() < 120.0 && arrival.is_none() {
+            let s = l.plant.state;
+            let (_, pitch, yaw) = s.euler_angles();
+            let v_world = s.velocity_world_m_s();
+            let speed = v_world.norm();
+            let t = l.time_s();
+            match phase {
+                0 if (s.position_m.z - 5.0).abs() < 0.3 => phase = 1,
+                1 if wrap_angle(yaw - heading).abs() < 0.05 => {
+                    phase = 2;
+                    cruise.0 = t;
+                }
+                2 if (s.position_m.x).hypot(s.position_m.y - 100.0) < 0.3 && speed < 0.5 => {
+                    phase = 3;
+                    cruise.1 = t;
+                }
+                3 if wrap_angle(yaw).abs() < 0.05 => phase = 4,
+                4 if s.position_m.z <= 1e-9 && speed < 0.05 => arrival = Some(t),
+                _ => {}
+            }
+            if phase == 2 || phase == 3 {
+                height_error = height_error.max((s.position_m.z - 5.0).abs());
+                top_speed = top_speed.max(v_world.xy().norm());
+                // Cruising, not braking for B (pushers cannot pull: braking tilts).
+                if phase == 2 && v_world.y > 3.0 && s.position_m.y < 80.0 {
+                    max_pitch = max_pitch.max(pitch.abs());
+                }
+            }
+            let reference = match phase {
+                0 => Reference::position(0.0, 0.0, 5.0, 0.0),
+                1 => Reference::position(0.0, 0.0, 5.0, heading),
+                2 => Reference::position(0.0, 100.0, 5.0, heading),
+                3 => Reference::position(0.0, 100.0, 5.0, 0.0),
+                _ => Reference::position(0.0, 100.0, -0.3, 0.0),
+            };
+            l.step(&reference);
+        }
+        let s = l.plant.state;
+        let error = s.position_m.x.hypot(s.position_m.y - 100.0);
+        let arrival = arrival.unwrap_or_else(|| panic!("{name}: not landed (phase {phase})"));
+        // Bounds on the energy from the motor model alone.
+        let motor = multirotor::trim::motor_for_rotor(&v, 0).unwrap();
+        let hover = multirotor::trim::hover(&v).unwrap();
+        let hover_power: f64 = hover
+            .rotor_speeds_rad_s
+            .iter()
+            .map(|w| motor.steady_voltage(*w) * motor.steady_current(*w))
+            .sum();
+        let full = motor.steady_speed(motor.parameters.max_voltage_v);
+        let full_power = n as f64 * motor.parameters.max_voltage_v * motor.steady_current(full);
+        eprintln!(
+            "{name}: A->B {arrival:.2} s, cruise {:.2} s, top speed {top_speed:.2} m/s, energy {:.1} J (hover power x time {:.1} J, full throttle {:.1} J), final error {error:.3} m, largest height error in cruise {height_error:.3} m, largest |pitch| at cruise speed {max_pitch:.3} rad",
+            cruise.1 - cruise.0,
+            l.energy_j,
+            hover_power * arrival,
+            full_power * arrival
+        );
+        assert!(
+            height_error < 0.5,
+            "{name}: height error {height_error} m in cruise"
+        );
+        assert!(error < 0.3, "{name}: {error} m from B");
+        assert!(
+            l.energy_j > 0.9 * hover_power * arrival && l.energy_j < full_power * arrival,
+            "{name}: energy {} J",
+            l.energy_j
+        );
+        (cruise.1 - cruise.0, top_speed, max_pitch)
+    };
+    let (quad_cruise, quad_speed, quad_pitch) = fly("syma-x5c");
+    let (six_cruise, six_speed, six_pitch) = fly("six-motor");
+    assert!(
+        six_cruise <= quad_cruise,
+        "six-motor cruise {six_cruise} s, quadrotor {quad_cruise} s"
+    );
+    assert!(
+        six_speed >= quad_speed,
+        "top speed six-motor {six_speed}, quadrotor {quad_speed}"
+    );
+    assert!(
+        six_pitch < 0.1 && quad_pitch > 0.3,
+        "pitch at speed: six-motor {six_pitch}, quadrotor {quad_pitch}"
+    );
+}
