@@ -8,10 +8,14 @@
 //!           along body x; the vertical rotors produce the rest, F_rot = F - F_push x_body
 //! tilt      F_rot's horizontal part limited to tan(max_tilt) times its vertical part
 //! attitude  desired body z along F_rot, heading from the yaw reference;
-//!           w_cmd = Ka (2 sgn(q_e.w) q_e.xyz), q_e = q^-1 q_d, clamped per axis
+//!           w_cmd = Ka (2 sgn(q_e.w) q_e.xyz), q_e = q^-1 q_d, clamped per axis;
+//!           yaw also to sqrt(2 a_yaw |e_yaw|), so a turn can be braked on the heading
 //! rate      PI (body frame):   alpha = Kw (w_cmd - w) + Iw,  M = I alpha + w x (I w)
+//! pushers'  F_push scaled down (closed form) until it, with T, roll and pitch, fits 90 % of
+//! share     every rotor's present W_max^2: altitude and attitude before forward thrust
 //! allocate  W^2 from pinv(E_B rows) [F_push?, T, M], T = F_rot . z_body; on saturation yaw
-//!           is given up first (thrust, roll, pitch and the pushers stay exact)
+//!           is given up first (thrust, roll, pitch and the pushers stay exact); the
+//!           allocation's model has no pusher drag torque (pushers cannot roll at zero force)
 //! ```
 //!
 //! **Speed limit.** The velocity command is saturated (`max_horizontal_speed_m_s`, climb and
@@ -29,10 +33,11 @@
 //! what the pushers give — or made up by tilting (`pushers_only_forward = false`).
 //!
 //! **Anti-windup.** Conditional integration: an integrator does not integrate in a direction
-//! that would grow it while its loop is saturated (velocity: tilt limit, pushers at capacity,
-//! or thrust/attitude
-//! saturation of the last allocation; roll/pitch rates: thrust/attitude saturation; yaw rate:
-//! the yaw moment scaled down), and every integrator is clamped to a limit.
+//! that would grow it while its loop is saturated (horizontal velocity: tilt limit, pushers
+//! limited, or thrust/attitude saturation of the last allocation; vertical velocity: only
+//! thrust/attitude saturation, so a long tilt-limited acceleration does not freeze a height
+//! error; roll/pitch rates: thrust/attitude saturation; yaw rate: the yaw moment scaled
+//! down), and every integrator is clamped to a limit.
 
 use super::allocation::{pusher_capacity_n, Allocator, WrenchAxis};
 use super::{check_state, require_gain, require_gain_or_zero, Controller, Reference};
