@@ -261,30 +261,56 @@ fn a_pythonfmu_controller_flies_our_quadrotor_plant() {
 /// `t_k`, motor currents at those voltages, battery charge from those currents, plant with
 /// the rotor speeds of `t_k` held). Both call the same functions on the same numbers in the
 /// same order, and the CSV holds every f64 exactly (`{:?}`), so the agreement is bit for bit.
+/// Run with the preset's synchronous motor drivers and with `driver = "diode"` set on every
+/// Motor FMU by `--param` (the FMU's driver parameter); only the synchronous run brakes
+/// (a negative motor current).
 #[test]
 fn the_master_at_the_internal_step_equals_the_in_process_loop() {
-    use multirotor::control::{ThesisSixMotorController, ThesisSixMotorGains};
-    use multirotor::dynamics::DEFAULT_MAX_STEP_S;
-    use multirotor::simulation::{MasterOrderLoop, START_ALTITUDE_M, STEP_TIME_S};
     let Some(_) = fmus("in-process equality") else {
         return;
     };
+    let synchronous = master_against_in_process(None);
+    let diode = master_against_in_process(Some(multirotor::motor::MotorDriver::Diode));
+    assert!(
+        synchronous < 0.0,
+        "no braking current with synchronous drivers: {synchronous}"
+    );
+    assert_eq!(diode, 0.0, "a diode driver's current went negative");
+}
+
+/// Runs the comparison; returns the most negative motor current of the run.
+fn master_against_in_process(driver: Option<multirotor::motor::MotorDriver>) -> f64 {
+    use multirotor::control::{ThesisSixMotorController, ThesisSixMotorGains};
+    use multirotor::dynamics::DEFAULT_MAX_STEP_S;
+    use multirotor::simulation::{MasterOrderLoop, START_ALTITUDE_M, STEP_TIME_S};
     let spec = cosim::shipped::step_tests()
         .into_iter()
         .find(|s| s.name() == "six-motor-x-step")
         .unwrap();
     let system = manifest().join("../systems/six-motor-x-step.ssd");
     let dir = scratch("shipped-in-process");
-    let out = dir.join("x.csv");
+    let label = driver.map_or("preset", |d| d.name());
+    let out = dir.join(format!("x-{label}.csv"));
     let h = DEFAULT_MAX_STEP_S;
-    run_ours(&system, &out, &["--step", &h.to_string()]);
+    let mut extra = vec!["--step".to_string(), h.to_string()];
+    if let Some(d) = driver {
+        for i in 1..=6 {
+            extra.push("--param".into());
+            extra.push(format!("motor_{i}.driver={}", d.name()));
+        }
+    }
+    let extra: Vec<&str> = extra.iter().map(|s| s.as_str()).collect();
+    run_ours(&system, &out, &extra);
     let csv = read_csv(&out);
     assert_eq!(multirotor::simulation::STEP_TEST_DURATION_S, 6.0);
 
-    let vehicle = multirotor::Preset::shipped(spec.vehicle.preset())
+    let mut vehicle = multirotor::Preset::shipped(spec.vehicle.preset())
         .unwrap()
         .build()
         .unwrap();
+    if let Some(d) = driver {
+        vehicle.motor.driver = d;
+    }
     let controller =
         ThesisSixMotorController::new(&vehicle.airframe, ThesisSixMotorGains::thesis()).unwrap();
     let mut reference_loop =
@@ -306,6 +332,10 @@ fn the_master_at_the_internal_step_equals_the_in_process_loop() {
         "motor_5.rotor_speed",
     ];
     let columns: Vec<Vec<(f64, f64)>> = names.iter().map(|n| column(&csv, n)).collect();
+    let lowest_current = (1..=6)
+        .flat_map(|i| column(&csv, &format!("motor_{i}.current")))
+        .map(|(_, i)| i)
+        .fold(f64::INFINITY, f64::min);
     let rows = columns[0].len();
     assert!(rows >= 6000, "{rows} rows");
     let mut worst: f64 = 0.0;
@@ -338,7 +368,7 @@ fn the_master_at_the_internal_step_equals_the_in_process_loop() {
             worst = worst.max(d);
             assert!(
                 d == 0.0,
-                "{name} at t = {t}: master {master:?}, in process {value:?} (|diff| {d:e})"
+                "{label}: {name} at t = {t}: master {master:?}, in process {value:?} (|diff| {d:e})"
             );
         }
         largest_x = largest_x.max(s.position_m.x.abs());
@@ -363,11 +393,12 @@ fn the_master_at_the_internal_step_equals_the_in_process_loop() {
         reference_loop.step(&reference);
     }
     eprintln!(
-        "six-motor x step, {rows} points at h = {h} s: master vs in-process MasterOrderLoop, largest |diff| {worst:e} over {} columns (x reaches {largest_x:.3} m)",
+        "six-motor x step ({label} drivers), {rows} points at h = {h} s: master vs in-process MasterOrderLoop, largest |diff| {worst:e} over {} columns (x reaches {largest_x:.3} m, lowest motor current {lowest_current:.3} A)",
         names.len()
     );
     assert!(
         largest_x > 0.5 * spec.target.abs(),
         "the step did not move the vehicle"
     );
+    lowest_current
 }
