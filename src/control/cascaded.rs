@@ -252,16 +252,8 @@ fn integrate(integral: f64, increment: f64, saturated: bool, limit: f64) -> f64 
 impl CascadedController {
     pub fn new(airframe: &Airframe, gains: CascadedGains) -> Result<Self, ModelError> {
         gains.validate()?;
-        // The allocation's model leaves out the pushers' drag torque (about body x): with it,
-        // the pseudo-inverse uses the two counter-rotating pushers for roll as `+W^2` on one
-        // and `-W^2` on the other at zero net force, which no rotor can do; every roll
-        // demand in hover then counted as saturation and the allocation gave up yaw (the
-        // six-motor's heading turn did not stop). The lifting rotors have 12 times the roll
-        // authority; the rate loop's integrator takes the pushers' small roll torque.
-        let mut model = airframe.clone();
-        for rotor in model.rotors.iter_mut().filter(|r| r.axis.x.abs() > 0.5) {
-            rotor.drag_torque_coefficient_n_m_s2 = 0.0;
-        }
+        // Without the pushers' drag torque: see [`super::allocation_model`].
+        let model = super::allocation_model(airframe);
         let axes = Allocator::vehicle_axes(&model);
         let allocator = Allocator::new(&model, &axes)?;
         let pusher_capacity_n = if allocator.index_of(WrenchAxis::Fx).is_some() {

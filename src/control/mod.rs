@@ -95,6 +95,23 @@ pub fn speeds_to_voltages(motors: &[DcMotor], rotor_speeds_rad_s: &[f64]) -> Vec
         .collect()
 }
 
+/// The airframe as the controllers' allocation sees it: the pushers' drag torque (about
+/// body x) left out. With it, the pseudo-inverse asks the two counter-rotating pushers for a
+/// roll moment as `+W^2` on one and `-W^2` on the other at zero net force, which
+/// unidirectional rotors cannot give: every roll demand then counts as saturation, and the
+/// prioritised allocation gives up yaw (the six-motor's heading turn did not stop) or thrust
+/// and roll (six-motor roll step: 38.8 % overshoot through the master; 0.1 % without). The
+/// lifting rotors have about 12 times the pushers' roll authority on the shipped six-motor
+/// presets; the pushers' roll torque stays in the plant, where the feedback corrects it.
+/// Airframes without pushers are returned unchanged.
+pub fn allocation_model(airframe: &crate::airframe::Airframe) -> crate::airframe::Airframe {
+    let mut model = airframe.clone();
+    for rotor in model.rotors.iter_mut().filter(|r| r.axis.x.abs() > 0.5) {
+        rotor.drag_torque_coefficient_n_m_s2 = 0.0;
+    }
+    model
+}
+
 /// An angle wrapped into `(-pi, pi]`.
 pub fn wrap_angle(angle_rad: f64) -> f64 {
     let two_pi = 2.0 * std::f64::consts::PI;

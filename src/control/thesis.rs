@@ -33,6 +33,11 @@
 //!    `theta_ref` becomes the nose-up tilt that gives the deceleration,
 //!    `theta_ref = atan(a_x / (cos psi (g + a_z)))`, limited to `max_braking_tilt_rad`. In the
 //!    roll, yaw and z step tests the x law never brakes and pitch stays at 0, as printed.
+//! 3. *No roll from the pushers.* (4-12) would take roll partly from the pushers' drag torques
+//!    `[0 0 0 0 d -d]`, as `+W^2` on one pusher and `-W^2` on the other at zero net force; the
+//!    allocation uses [`super::allocation_model`] instead, which leaves that row entry out
+//!    (the lifting rotors give the roll). With the printed '+' layout's arms this changes the
+//!    allocation only through the pushers' share of roll.
 
 use super::allocation::{Allocation, Allocator, WrenchAxis};
 use super::{require_gain, wrap_angle, Controller, Reference};
@@ -332,7 +337,8 @@ impl ThesisSixMotorController {
         Ok(ThesisSixMotorController {
             gains,
             model: VehicleModel::of(airframe),
-            allocator: Allocator::new(airframe, &[Fx, Fz, Mx, My, Mz])?,
+            // Deviation 3: the allocation's model has no pusher drag torque.
+            allocator: Allocator::new(&super::allocation_model(airframe), &[Fx, Fz, Mx, My, Mz])?,
             last_pitch_reference_rad: 0.0,
         })
     }
