@@ -2,6 +2,9 @@
 //! internal resistance, and a capacity.
 //!
 //! `v_terminal = n_cells * OCV(soc) - R_int * i`, `soc' = -i / (3600 * capacity_ah)`.
+//! The current is positive when discharging and may be negative (a synchronous motor driver
+//! braking its propeller charges the pack): the terminal voltage then rises by `R_int |i|`.
+//! The state of charge is clamped to [0, 1]: charge into a full pack is not stored.
 //! The default OCV curve is a typical LiPo cell discharge curve at low rate (4.20 V full,
 //! 3.27 V empty); a preset may give its own table.
 
