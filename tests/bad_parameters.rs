@@ -23,9 +23,14 @@ fn assert_mentions(message: &str, parts: &[&str]) {
 #[test]
 fn non_positive_mass() {
     let message = error_for(|t| t.replace("mass_kg = 0.1", "mass_kg = -0.1"));
-    assert_mentions(&message, &["body.mass_kg", "-0.1", "> 0"]);
+    assert_mentions(
+        &message,
+        &["`body.mass_kg` = -0.1 ", "allowed > 0 and finite"],
+    );
     let message = error_for(|t| t.replace("mass_kg = 0.1", "mass_kg = 0.0"));
-    assert_mentions(&message, &["body.mass_kg", "0"]);
+    // The exact "= 0 " (value then space) and the range as the message states it: a bare
+    // "0" would be found in "> 0" whatever the value and range were.
+    assert_mentions(&message, &["`body.mass_kg` = 0 ", "allowed > 0 and finite"]);
 }
 
 #[test]
@@ -74,18 +79,35 @@ fn two_rotors_in_the_same_place_on_the_same_axis() {
 #[test]
 fn battery_capacity_not_positive() {
     let message = error_for(|t| t.replace("capacity_ah = 0.5", "capacity_ah = 0.0"));
-    assert_mentions(&message, &["battery.capacity_ah", "0", "> 0"]);
+    assert_mentions(
+        &message,
+        &["`battery.capacity_ah` = 0 ", "allowed > 0 and finite"],
+    );
 }
 
 #[test]
 fn motor_and_effect_parameters() {
     let message =
         error_for(|t| t.replace("gearbox_efficiency = 0.9", "gearbox_efficiency = 12.73"));
-    assert_mentions(&message, &["motor.gearbox_efficiency", "12.73", "1"]);
+    // The closed interval the check states (its lower end 1e-6 keeps the motor's torque
+    // equation invertible): a bare "1" would be found in "12.73".
+    assert_mentions(
+        &message,
+        &[
+            "`motor.gearbox_efficiency` = 12.73 ",
+            "allowed [0.000001, 1]",
+        ],
+    );
     let message = error_for(|t| {
         format!("{t}\n[effects.rotor_drag]\nenabled = true\ncoefficient_kg = -1.0\n")
     });
-    assert_mentions(&message, &["effects.rotor_drag.coefficient_kg", "-1"]);
+    assert_mentions(
+        &message,
+        &[
+            "`effects.rotor_drag.coefficient_kg` = -1 ",
+            "allowed >= 0 and finite",
+        ],
+    );
 }
 
 #[test]
