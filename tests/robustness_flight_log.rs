@@ -22,6 +22,50 @@ fn canonical_log(rows: usize) -> String {
     s
 }
 
+/// A refusal names the origin ("fuzz") first; a refusal of a row names its line number, and
+/// that line of the text (counted the way `str::lines` does, as the reader does) holds the
+/// cell the message quotes, so the line is the right one and not just any number.
+fn assert_names_file_and_line(message: &str, origin: &str, text: &str) {
+    let rest = message
+        .strip_prefix(origin)
+        .unwrap_or_else(|| panic!("`{message}` does not start with the file `{origin}`"));
+    let row_error = [
+        "row has ",
+        "not a number: '",
+        "value is not finite: '",
+        "time not increasing",
+    ]
+    .iter()
+    .any(|k| message.contains(k));
+    if !row_error {
+        return;
+    }
+    let digits: String = rest
+        .strip_prefix(':')
+        .unwrap_or_else(|| panic!("`{message}` is a row error without a line"))
+        .chars()
+        .take_while(|c| c.is_ascii_digit())
+        .collect();
+    let line: usize = digits
+        .parse()
+        .unwrap_or_else(|_| panic!("`{message}` is a row error without a line"));
+    let row = text
+        .lines()
+        .nth(line.checked_sub(1).expect("line numbers start at 1"))
+        .unwrap_or_else(|| panic!("`{message}` names line {line} beyond the text"));
+    for quote in ["not a number: '", "value is not finite: '"] {
+        if let Some(cell) = message
+            .split_once(quote)
+            .map(|(_, c)| c.trim_end_matches('\''))
+        {
+            assert!(
+                row.contains(cell.trim()),
+                "`{message}`: line {line} `{row}` does not hold `{cell}`"
+            );
+        }
+    }
+}
+
 struct Rng(u64);
 impl Rng {
     fn next(&mut self) -> u64 {
@@ -125,7 +169,7 @@ fn mutated_flight_logs_and_mappings_never_panic() {
                 ok += 1;
             }
             Err(e) => {
-                assert!(!e.to_string().is_empty());
+                assert_names_file_and_line(&e.to_string(), "fuzz", &text);
                 refused += 1;
             }
         }

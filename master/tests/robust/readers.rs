@@ -22,7 +22,7 @@ pub fn ssd(data: &[u8], dir: &Path) {
         ..Default::default()
     };
     if let Err(e) = cosim::ssp::read_ssd(&ssd, dir, true) {
-        assert!(!e.to_string().is_empty());
+        assert_names_a_file(&e.to_string(), dir);
     }
     if let Ok(text) = std::str::from_utf8(data) {
         if let Ok(tree) = cosim::ssp::parse_xml(text, &ssd) {
@@ -31,9 +31,28 @@ pub fn ssd(data: &[u8], dir: &Path) {
     }
     match System::load(&ssd, &options) {
         Ok(_) => {}
-        Err(e) => assert!(!e.to_string().is_empty()),
+        Err(e) => assert_names_a_file(&e.to_string(), dir),
     }
     assert_confined(dir, &["s.ssd", "p.ssv", "work"]);
+}
+
+/// A refusal of the `.ssd` or `.ssv` bytes names the file it read (`s.ssd`, `p.ssv`, or a
+/// file the description names), and an XML syntax error also where in it (line or byte), so a
+/// user can find what was wrong.
+fn assert_names_a_file(message: &str, dir: &Path) {
+    // Every file the bytes can name resolves under the case folder, so a message naming a
+    // file holds that folder's path.
+    assert!(
+        message.contains(&*dir.to_string_lossy()),
+        "`{message}` names no file under {}",
+        dir.display()
+    );
+    if message.to_lowercase().contains("xml") && message.contains("syntax") {
+        assert!(
+            message.contains("line") || message.contains("at byte"),
+            "`{message}` names no position"
+        );
+    }
 }
 
 /// An FMU archive holding `modelDescription.xml` = the bytes (and no binary), loaded as a
