@@ -67,6 +67,20 @@ fn random_call_sequences_never_crash_and_illegal_calls_are_refused_and_logged() 
             s.discards - before.discards,
             s.restores - before.restores,
         );
+        // Per model, not in total: one model that never steps (or accepts every illegal
+        // call) must not hide behind the seven others.
+        assert!(
+            s.steps_ok > before.steps_ok,
+            "{}: no fmi2DoStep succeeded in {} sequences",
+            model.id,
+            s.runs - before.runs
+        );
+        assert!(
+            s.illegal_refused > before.illegal_refused,
+            "{}: no illegal call was refused in {} sequences",
+            model.id,
+            s.runs - before.runs
+        );
     }
     eprintln!(
         "total: {:?} in {:.1} s",
