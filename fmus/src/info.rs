@@ -3,7 +3,8 @@
 //! experiment. Variable communication step size: `fmus/tests/variable_step.rs` (plants, motor
 //! and battery stepped by 0.5, 1 and 1.7 ms in turn against the physics core); get/set and
 //! serialize FMU state: `fmus/tests/call_sequence.rs` and `fmus/tests/serialization.rs`;
-//! no memory-management callbacks: `fmi-export/tests/no_memory_callbacks.rs`.
+//! no memory-management callbacks (canNotUseMemoryManagementFunctions):
+//! `fmus/tests/no_memory_callbacks.rs`.
 
 use fmi_export::{Capabilities, DefaultExperiment, LogCategory, ModelInfo};
 
