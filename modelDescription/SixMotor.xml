@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="SixMotor" guid="{f0c7d883-6a8b-e628-1f03-7aac29736270}" description="Six-motor plant: the quadrotor plus two horizontal pusher propellers along body x (rotors 5 and 6). Presets with six rotors: six-motor (default), thesis-six-motor." author="multirotor-fmu developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="fmi-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="SixMotor" guid="{83fa4efc-fa4f-5d23-32b6-a492cc00c58a}" description="Six-motor plant: the quadrotor plus two horizontal pusher propellers along body x (rotors 5 and 6). Presets with six rotors: six-motor (default), thesis-six-motor." author="multirotor-fmu developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="fmi-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="SixMotor" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="s">
@@ -11,11 +11,11 @@
     <Unit name="kg.m2">
       <BaseUnit kg="1" m="2"/>
     </Unit>
-    <Unit name="N.s2">
-      <BaseUnit kg="1" m="1"/>
+    <Unit name="N.s2/rad2">
+      <BaseUnit kg="1" m="1" rad="-2"/>
     </Unit>
-    <Unit name="N.m.s2">
-      <BaseUnit kg="1" m="2"/>
+    <Unit name="N.m.s2/rad2">
+      <BaseUnit kg="1" m="2" rad="-2"/>
     </Unit>
     <Unit name="m">
       <BaseUnit m="1"/>
@@ -31,6 +31,9 @@
     </Unit>
     <Unit name="m/s2">
       <BaseUnit m="1" s="-2"/>
+    </Unit>
+    <Unit name="kg/rad">
+      <BaseUnit kg="1" rad="-1"/>
     </Unit>
     <Unit name="1">
       <BaseUnit/>
@@ -94,11 +97,11 @@
     </ScalarVariable>
     <!-- Index 10 -->
     <ScalarVariable name="thrust_coefficient" valueReference="8" description="b: rotor thrust = b * W^2 (every rotor)" causality="parameter" variability="fixed">
-      <Real unit="N.s2" min="0" start="2.4e-7"/>
+      <Real unit="N.s2/rad2" min="0" start="2.4e-7"/>
     </ScalarVariable>
     <!-- Index 11 -->
     <ScalarVariable name="drag_torque_coefficient" valueReference="9" description="d: rotor reaction torque = d * W^2 (every rotor)" causality="parameter" variability="fixed">
-      <Real unit="N.m.s2" min="0" start="1.44e-9"/>
+      <Real unit="N.m.s2/rad2" min="0" start="1.44e-9"/>
     </ScalarVariable>
     <!-- Index 12 -->
     <ScalarVariable name="rotor_inertia" valueReference="10" description="J_TP: inertia of each rotor&apos;s spinning parts (gyroscopic torque)" causality="parameter" variability="fixed">
@@ -134,7 +137,7 @@
     </ScalarVariable>
     <!-- Index 20 -->
     <ScalarVariable name="rotor_drag_coefficient" valueReference="16" description="k in F = -k W v_inplane per rotor" causality="parameter" variability="fixed">
-      <Real unit="kg" min="0" start="0"/>
+      <Real unit="kg/rad" min="0" start="0"/>
     </ScalarVariable>
     <!-- Index 21 -->
     <ScalarVariable name="induced_inflow_enabled" valueReference="2" description="Thrust loss in axial climb dT = -k W v_axial" causality="parameter" variability="fixed">
@@ -142,7 +145,7 @@
     </ScalarVariable>
     <!-- Index 22 -->
     <ScalarVariable name="induced_inflow_coefficient" valueReference="17" description="k in dT = -k W v_axial per rotor" causality="parameter" variability="fixed">
-      <Real unit="kg" min="0" start="0"/>
+      <Real unit="kg/rad" min="0" start="0"/>
     </ScalarVariable>
     <!-- Index 23 -->
     <ScalarVariable name="advance_ratio_enabled" valueReference="3" description="Thrust coefficient falls with advance ratio: CT(J)/CT(0) = 1 + c1 J + c2 J^2" causality="parameter" variability="fixed">
@@ -450,27 +453,27 @@
     </ScalarVariable>
     <!-- Index 99 -->
     <ScalarVariable name="rotor_speed_1" valueReference="83" description="Rotor speed command (clamped to [0, max_rotor_speed], a warning is logged)" causality="input" variability="continuous">
-      <Real unit="rad/s" min="0" max="1580" start="0"/>
+      <Real unit="rad/s" min="0" start="0"/>
     </ScalarVariable>
     <!-- Index 100 -->
     <ScalarVariable name="rotor_speed_2" valueReference="84" description="Rotor speed command (clamped to [0, max_rotor_speed], a warning is logged)" causality="input" variability="continuous">
-      <Real unit="rad/s" min="0" max="1580" start="0"/>
+      <Real unit="rad/s" min="0" start="0"/>
     </ScalarVariable>
     <!-- Index 101 -->
     <ScalarVariable name="rotor_speed_3" valueReference="85" description="Rotor speed command (clamped to [0, max_rotor_speed], a warning is logged)" causality="input" variability="continuous">
-      <Real unit="rad/s" min="0" max="1580" start="0"/>
+      <Real unit="rad/s" min="0" start="0"/>
     </ScalarVariable>
     <!-- Index 102 -->
     <ScalarVariable name="rotor_speed_4" valueReference="86" description="Rotor speed command (clamped to [0, max_rotor_speed], a warning is logged)" causality="input" variability="continuous">
-      <Real unit="rad/s" min="0" max="1580" start="0"/>
+      <Real unit="rad/s" min="0" start="0"/>
     </ScalarVariable>
     <!-- Index 103 -->
     <ScalarVariable name="rotor_speed_5" valueReference="87" description="Rotor speed command (clamped to [0, max_rotor_speed], a warning is logged)" causality="input" variability="continuous">
-      <Real unit="rad/s" min="0" max="1580" start="0"/>
+      <Real unit="rad/s" min="0" start="0"/>
     </ScalarVariable>
     <!-- Index 104 -->
     <ScalarVariable name="rotor_speed_6" valueReference="88" description="Rotor speed command (clamped to [0, max_rotor_speed], a warning is logged)" causality="input" variability="continuous">
-      <Real unit="rad/s" min="0" max="1580" start="0"/>
+      <Real unit="rad/s" min="0" start="0"/>
     </ScalarVariable>
     <!-- Index 105 -->
     <ScalarVariable name="wind_x" valueReference="89" description="Wind velocity x, world frame (forces use the airspeed)" causality="input" variability="continuous">

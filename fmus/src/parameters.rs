@@ -200,7 +200,9 @@ pub fn plant_bindings(rotor_count: usize) -> Vec<Binding> {
             .inertia_yz_kg_m2),
         propeller_field(
             "thrust_coefficient",
-            "N.s2",
+            // Per (rad/s)^2: the rotor speeds are rad/s and keep their rad exponent (FMI 2.0
+            // BaseUnit), so b W^2 comes out in N only if b carries rad-2.
+            "N.s2/rad2",
             "b: rotor thrust = b * W^2 (every rotor)",
             |p| p.thrust_coefficient_n_s2,
             |p| &mut p.thrust_coefficient_n_s2,
@@ -208,7 +210,7 @@ pub fn plant_bindings(rotor_count: usize) -> Vec<Binding> {
         ),
         propeller_field(
             "drag_torque_coefficient",
-            "N.m.s2",
+            "N.m.s2/rad2",
             "d: rotor reaction torque = d * W^2 (every rotor)",
             |p| p.drag_torque_coefficient_n_m_s2,
             |p| &mut p.drag_torque_coefficient_n_m_s2,
@@ -268,7 +270,8 @@ pub fn plant_bindings(rotor_count: usize) -> Vec<Binding> {
         ),
         field!(
             "rotor_drag_coefficient",
-            "kg",
+            // N per (rad/s * m/s): W carries rad.
+            "kg/rad",
             "k in F = -k W v_inplane per rotor",
             |p| p.effects.rotor_drag.coefficient_kg
         )
@@ -280,7 +283,7 @@ pub fn plant_bindings(rotor_count: usize) -> Vec<Binding> {
         ),
         field!(
             "induced_inflow_coefficient",
-            "kg",
+            "kg/rad",
             "k in dT = -k W v_axial per rotor",
             |p| p.effects.induced_inflow.coefficient_kg
         )

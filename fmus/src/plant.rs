@@ -117,7 +117,6 @@ fn force_inputs(rotor_count: usize) -> Vec<String> {
 
 /// The variable statement of a plant with the default preset's values as start values.
 pub fn plant_variables(default: &Preset, rotor_count: usize) -> Result<Vec<Variable>, String> {
-    let max_speed = default.propeller.max_speed_rad_s;
     let mut variables = vec![Variable::parameter("preset", 0.0)
         .start_str(default.name.clone())
         .description("Vehicle preset: a name from resources/presets/ or a path to a preset TOML file. Its numbers are the defaults of every parameter below that the host does not set.")];
@@ -141,7 +140,7 @@ pub fn plant_variables(default: &Preset, rotor_count: usize) -> Result<Vec<Varia
         variables.push(
             Variable::input(&name, 0.0)
                 .unit("rad/s")
-                .range(0.0, max_speed)
+                .min(0.0)
                 .description(
                     "Rotor speed command (clamped to [0, max_rotor_speed], a warning is logged)",
                 ),

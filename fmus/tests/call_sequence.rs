@@ -444,3 +444,34 @@ fn threaded<M: FmuModel>() {
 fn instances_on_several_threads_match_sequential_runs() {
     for_each_model!(M => { threaded::<M>(); });
 }
+
+/// The rotor-speed inputs declare no max from the default preset (1580 rad/s for the
+/// syma-x5c): the preset is selectable, and a Crazyflie hovers above that speed. A speed
+/// within the selected preset's max_rotor_speed is accepted with fmi2OK; above it the model
+/// clamps to the preset in use and warns.
+#[test]
+fn rotor_speeds_are_limited_by_the_selected_preset_not_the_default() {
+    let mut host = Host::new::<multirotor_fmus::Quadrotor>("crazyflie");
+    assert_eq!(host.set_str("preset", "crazyflie21-brushed"), Status::Ok);
+    host.initialize();
+    let max = host.get("max_rotor_speed");
+    assert!(max > 2500.0, "crazyflie21-brushed max_rotor_speed {max}");
+    for k in 1..=4 {
+        assert_eq!(host.set(&format!("rotor_speed_{k}"), 2500.0), Status::Ok);
+    }
+    host.step(DT);
+    assert!(
+        host.log().iter().all(|(s, _, _)| *s == Status::Ok),
+        "{:?}",
+        host.log()
+    );
+    assert_eq!(host.set("rotor_speed_1", max + 100.0), Status::Ok);
+    host.step(DT);
+    assert!(
+        host.log().iter().any(|(s, _, m)| *s == Status::Warning
+            && m.contains("clamped")
+            && m.contains(&format!("= {} rad/s", max + 100.0))),
+        "clamping above the preset's max is reported: {:?}",
+        host.log()
+    );
+}
