@@ -93,6 +93,9 @@ impl fmt::Display for Error {
 
 impl std::error::Error for Error {}
 
+/// A bare `?` on an `io::Error` loses the path: every call site should `map_err` to an
+/// error naming its file (`Error::new(..).file(path)`), as `system.rs` and `ssp.rs` do. The
+/// conversion stays for the sites that still rely on it (archive.rs, results.rs, report.rs).
 impl From<std::io::Error> for Error {
     fn from(e: std::io::Error) -> Self {
         Error::new(e.to_string())

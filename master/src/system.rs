@@ -233,7 +233,9 @@ impl System {
                 return Err(Error::new(format!("missing SSP file {}", path.display())).file(path));
             }
             let root = workdir.path().join("ssp");
-            std::fs::create_dir(&root)?;
+            std::fs::create_dir(&root).map_err(|e| {
+                Error::new(format!("cannot create {}: {e}", root.display())).file(&root)
+            })?;
             crate::archive::extract(path, &root, &options.limits)?;
             let ssd = root.join("SystemStructure.ssd");
             if !ssd.is_file() {
