@@ -214,7 +214,13 @@ fn main() -> ExitCode {
                             summary.rows,
                             summary.end_time,
                             out.display(),
-                            summary.error_file.unwrap().display()
+                            // The summary of a supervised run is decoded from the child's
+                            // JSON: a missing path must not panic here, so name where the
+                            // sidecar belongs.
+                            summary
+                                .error_file
+                                .unwrap_or_else(|| cosim::results::error_file_for(&out))
+                                .display()
                         );
                         ExitCode::FAILURE
                     }
