@@ -5,8 +5,10 @@
 #![allow(clippy::missing_safety_doc)]
 #![allow(non_camel_case_types)]
 
+use std::collections::HashSet;
 use std::ffi::{c_char, c_int, c_uint, c_void, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::RwLock;
 
 use crate::instance::{mask, Instance, StatusAnswer};
 use crate::logger::Sink;
@@ -84,7 +86,32 @@ unsafe fn opt_str<'a>(p: *const c_char) -> Option<Result<&'a str, ()>> {
     }
 }
 
-/// Runs `f` on the instance behind `c`. NULL or foreign pointers give fmi2Error
+/// The addresses of the instances `fmi2Instantiate` returned and `fmi2FreeInstance` has not
+/// freed. A pointer is dereferenced only if it is in this set: a call on a freed or wild
+/// pointer then returns fmi2Error instead of reading freed memory (the magic number alone
+/// would be read from memory the instance no longer owns). An uncontended read lock is a
+/// few atomic operations, small beside the 1 us doStep budget (`cargo bench --bench
+/// fmi_step`).
+static LIVE_INSTANCES: RwLock<Option<HashSet<usize>>> = RwLock::new(None);
+
+fn register_instance(c: fmi2Component) {
+    let mut live = LIVE_INSTANCES.write().unwrap_or_else(|e| e.into_inner());
+    live.get_or_insert_with(HashSet::new).insert(c as usize);
+}
+
+/// Removes `c` from the live set; false if it was not live (freed already, or never ours).
+fn unregister_instance(c: fmi2Component) -> bool {
+    let mut live = LIVE_INSTANCES.write().unwrap_or_else(|e| e.into_inner());
+    live.as_mut().is_some_and(|set| set.remove(&(c as usize)))
+}
+
+#[inline]
+fn is_live(c: fmi2Component) -> bool {
+    let live = LIVE_INSTANCES.read().unwrap_or_else(|e| e.into_inner());
+    live.as_ref().is_some_and(|set| set.contains(&(c as usize)))
+}
+
+/// Runs `f` on the instance behind `c`. NULL, freed or foreign pointers give fmi2Error
 /// (nothing can be logged without an instance); panics give fmi2Fatal.
 #[inline]
 unsafe fn with_instance(
@@ -92,7 +119,7 @@ unsafe fn with_instance(
     func: &str,
     f: impl FnOnce(&mut Instance) -> Status,
 ) -> fmi2Status {
-    if c.is_null() {
+    if c.is_null() || !is_live(c) {
         return ERR;
     }
     let inst = c as *mut Instance;
@@ -101,7 +128,11 @@ unsafe fn with_instance(
     }
     match catch_unwind(AssertUnwindSafe(|| f(&mut *inst))) {
         Ok(s) => s as fmi2Status,
-        Err(p) => (*inst).on_panic(func, &*p) as fmi2Status,
+        // Logging the panic formats the payload and calls the host's logger: that can panic
+        // too (a payload whose Display panics, a logger that unwinds), and must not cross the
+        // C boundary either. Dropping the payload is inside as well.
+        Err(p) => catch_unwind(AssertUnwindSafe(move || (*inst).on_panic(func, &*p)))
+            .unwrap_or(Status::Fatal) as fmi2Status,
     }
 }
 
@@ -180,7 +211,11 @@ pub unsafe fn instantiate(
             env: (*functions).component_environment,
         };
         match Instance::create(def, construct, name, res, sink, logging_on != FMI2_FALSE) {
-            Ok(inst) => Box::into_raw(Box::new(inst)) as fmi2Component,
+            Ok(inst) => {
+                let c = Box::into_raw(Box::new(inst)) as fmi2Component;
+                register_instance(c);
+                c
+            }
             Err(_) => std::ptr::null_mut(), // already logged
         }
     }));
@@ -192,6 +227,10 @@ pub unsafe fn free_instance(c: fmi2Component) {
         return;
     }
     let _ = catch_unwind(AssertUnwindSafe(|| {
+        // Freeing twice, or a pointer that was never an instance, does nothing.
+        if !unregister_instance(c) {
+            return;
+        }
         let inst = c as *mut Instance;
         if !(*inst).magic_ok() {
             return;
@@ -604,7 +643,18 @@ unsafe fn status_common<T>(
                     *value = v;
                     Status::Ok
                 }
-                None => Status::Discard,
+                None => {
+                    // FMI 2.0 answers a status kind this function does not provide with
+                    // fmi2Discard; the host is told which, not left to guess.
+                    inst.logger().log(
+                        Status::Discard,
+                        "logStatusDiscard",
+                        format_args!(
+                            "{func}: status kind {kind} is not available from this function"
+                        ),
+                    );
+                    Status::Discard
+                }
             },
         }
     })

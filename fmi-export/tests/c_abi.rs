@@ -551,6 +551,26 @@ fn status_functions_after_discard() {
 }
 
 #[test]
+fn unavailable_status_kind_is_discarded_with_a_message() {
+    let host = Host::new();
+    unsafe {
+        let c = host.instantiate("Oscillator", true);
+        init(c);
+        assert_eq!(fmi2DoStep(c, 0.0, 0.1, 0), OK);
+        let mut i = 0;
+        assert_eq!(fmi2GetIntegerStatus(c, 0, &mut i), DISCARD);
+        let discards: Vec<_> = host.all().into_iter().filter(|m| m.0 == DISCARD).collect();
+        assert!(
+            discards.iter().any(|m| m.1 == "logStatusDiscard"
+                && m.3.contains("fmi2GetIntegerStatus")
+                && m.3.contains("status kind 0")),
+            "{discards:?}"
+        );
+        fmi2FreeInstance(c);
+    }
+}
+
+#[test]
 fn model_panic_becomes_fatal() {
     let host = Host::new();
     unsafe {
