@@ -9,6 +9,8 @@
 //!
 //! Run with `cargo test --test calibration -- --nocapture` to see every fitted number.
 
+mod common;
+
 use multirotor::calibration::*;
 use std::path::{Path, PathBuf};
 
@@ -25,7 +27,7 @@ fn data_dir() -> Option<PathBuf> {
          crazyflie/ and uiuc-propellers/)",
         dir.display()
     );
-    if std::env::var("CI").map(|v| v == "true").unwrap_or(false) {
+    if common::on_ci() {
         panic!("{message}; CI=true requires it");
     }
     eprintln!("NOTICE: {message}; skipping the data-driven checks");

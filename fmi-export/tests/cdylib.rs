@@ -105,6 +105,10 @@ fn cdylib_exports_all_symbols_and_runs_under_ctypes() {
                 assert!(exported.contains(&s), "{s} not exported");
             }
         } else {
+            assert!(
+                !common::on_ci(),
+                "nm (binutils) missing under CI: run tools/setup"
+            );
             eprintln!("NOTICE: nm not available, symbol check skipped");
         }
     }
@@ -164,6 +168,10 @@ print(repr(val[0]))
     {
         Ok(o) => o,
         Err(_) => {
+            assert!(
+                !common::on_ci(),
+                "python3 missing under CI: run tools/setup"
+            );
             eprintln!("NOTICE: python3 not available, ctypes run skipped");
             return;
         }

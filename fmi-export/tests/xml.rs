@@ -46,22 +46,18 @@ fn schema_dir() -> Option<PathBuf> {
         .find(|p| p.join("fmi2ModelDescription.xsd").is_file())
 }
 
-fn ci() -> bool {
-    std::env::var("CI").is_ok_and(|v| v == "true" || v == "1")
-}
-
 /// Validates with `xmllint --schema` (Debian package libxml2-utils). Absent xmllint or
 /// schema: a failure on CI (CI=true), a printed notice otherwise.
 fn xsd_validate(name: &str, text: &str) {
     let Some(dir) = schema_dir() else {
         let msg = "FMI 2.0 XSD not found (set FMI2_SCHEMA_DIR or provide ../shared/docs/fmi2-spec/schema)";
-        assert!(!ci(), "{msg}");
+        assert!(!common::on_ci(), "{msg}");
         eprintln!("NOTICE: skipping XSD validation: {msg}");
         return;
     };
     if Command::new("xmllint").arg("--version").output().is_err() {
         let msg = "xmllint not installed (apt-get install -y libxml2-utils)";
-        assert!(!ci(), "{msg}");
+        assert!(!common::on_ci(), "{msg}");
         eprintln!("NOTICE: skipping XSD validation: {msg}");
         return;
     }

@@ -55,7 +55,7 @@ fn hostile(name: &str, define: Option<&str>) -> Option<Case> {
 /// The same, packed as `<file>.fmu` (the binary inside keeps its model identifier).
 fn hostile_as(name: &str, define: Option<&str>, file: &str) -> Option<Case> {
     if Command::new("gcc").arg("--version").output().is_err() {
-        assert!(std::env::var("CI").as_deref() != Ok("true"), "gcc missing");
+        assert!(!common::on_ci(), "gcc missing");
         eprintln!("notice: skipping: gcc missing");
         return None;
     }

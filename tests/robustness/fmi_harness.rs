@@ -192,7 +192,9 @@ pub fn open_fmus() -> Option<(Library, Vec<Model>)> {
         Some((lib, models)) => Some((Library::open(&lib).unwrap(), models)),
         None => {
             let msg = "target/fmu/*.fmu missing: run `cargo run --release -p fmu-build` (tools/test-all does)";
-            if std::env::var("CI").as_deref() == Ok("true") {
+            // The values of the test crates' `common::on_ci` (this file is also built into the
+            // fuzz crate, which has no `common`).
+            if std::env::var("CI").is_ok_and(|v| v == "true" || v == "1") {
                 panic!("{msg}");
             }
             eprintln!("notice: skipping: {msg}");

@@ -64,7 +64,7 @@ pub fn python(test: &str) -> Option<&'static Py> {
             let msg = format!(
                 "{test}: needs fmpy, pythonfmu, libcosimpy and pyssp-standard in .venv/bin/python or PATH (run tools/setup): {why}"
             );
-            if std::env::var("CI").as_deref() == Ok("true") {
+            if on_ci() {
                 panic!("{msg}");
             }
             eprintln!("notice: skipping {msg}");
@@ -198,4 +198,12 @@ pub fn max_diff(a: &[(f64, f64)], b: &[(f64, f64)]) -> (f64, usize) {
         }
     }
     (worst, n)
+}
+
+/// True under CI (`CI=true`, as `.ci/run` exports and most CI services set, or `CI=1`): a
+/// test that would skip for want of a tool or data must fail there instead. The same values
+/// are accepted by every test crate's helper (`tests/common`, `fmus/tests/common`,
+/// `master/tests/common`, `fmi-export/tests/common`).
+pub fn on_ci() -> bool {
+    std::env::var("CI").is_ok_and(|v| v == "true" || v == "1")
 }
