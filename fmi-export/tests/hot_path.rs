@@ -1,17 +1,17 @@
-//! Throughput of the hot path (fmi2SetReal + fmi2DoStep + fmi2GetReal through the C ABI)
-//! for a trivial model. Prints the rate; asserts a floor that even a debug build meets.
-//! `cargo test --release -p fmi-export --test perf -- --nocapture` shows the real number.
+//! The hot path (fmi2SetReal + fmi2DoStep + fmi2GetReal through the C ABI) many times on one
+//! instance: every call returns fmi2OK and the output is exact at the end, so nothing in
+//! the per-call checks (live-instance registry, state machine, value checks) drifts or
+//! leaks state over a long run. Its speed is measured by the benchmark `cargo bench --bench
+//! fmi_step` (`tools/bench fmi`), not here: a timed unit test measures the machine's load.
 
 mod common;
-
-use std::time::Instant;
 
 use fmi_export::ffi::*;
 
 fmi_export::export_fmus!(common::Gain);
 
 #[test]
-fn do_step_throughput() {
+fn set_do_step_get_many_times_stays_exact() {
     let d = fmi_export::definition::<common::Gain>().unwrap();
     let guid = std::ffi::CString::new(d.guid.clone()).unwrap();
     let (u, y) = (d.variable("u").unwrap().vr, d.variable("y").unwrap().vr);
@@ -22,11 +22,7 @@ fn do_step_throughput() {
         step_finished: None,
         component_environment: std::ptr::null_mut(),
     };
-    let n = if cfg!(debug_assertions) {
-        200_000
-    } else {
-        5_000_000
-    };
+    let n = 200_000;
     unsafe {
         let c = fmi2Instantiate(
             c"p".as_ptr(),
@@ -41,7 +37,6 @@ fn do_step_throughput() {
         fmi2EnterInitializationMode(c);
         fmi2ExitInitializationMode(c);
         let h = 1e-3;
-        let start = Instant::now();
         let mut out = 0.0;
         for k in 0..n {
             let t = k as f64 * h;
@@ -50,14 +45,11 @@ fn do_step_throughput() {
             assert_eq!(fmi2DoStep(c, t, h, 1), 0);
             assert_eq!(fmi2GetReal(c, &y, 1, &mut out), 0);
         }
-        let dt = start.elapsed().as_secs_f64();
         assert_eq!(out, 2.0 * (n - 1) as f64);
+        // fmi2LastSuccessfulTime: the end of the last step, tc + h as the host passed them.
+        let mut last = 0.0;
+        assert_eq!(fmi2GetRealStatus(c, 2, &mut last), 0);
+        assert_eq!(last, (n - 1) as f64 * h + h);
         fmi2FreeInstance(c);
-        let rate = n as f64 / dt;
-        println!(
-            "set+doStep+get: {rate:.3e} steps/s ({:.1} ns/step)",
-            1e9 / rate
-        );
-        assert!(rate > 1e5, "only {rate:.0} steps/s");
     }
 }
