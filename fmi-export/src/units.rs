@@ -279,6 +279,10 @@ mod tests {
         assert_eq!(ex("m/s2"), [0, 1, -2, 0, 0, 0, 0, 0]);
         assert_eq!(ex("N.s2"), [1, 1, 0, 0, 0, 0, 0, 0]);
         assert_eq!(ex("N.m.s2"), [1, 2, 0, 0, 0, 0, 0, 0]);
+        // Rotor coefficients per (rad/s)^2 and per rad/s: the rad exponent is kept.
+        assert_eq!(ex("N.s2/rad2"), [1, 1, 0, 0, 0, 0, 0, -2]);
+        assert_eq!(ex("N.m.s2/rad2"), [1, 2, 0, 0, 0, 0, 0, -2]);
+        assert_eq!(ex("kg/rad"), [1, 0, 0, 0, 0, 0, 0, -1]);
         assert_eq!(ex("kg.m2"), [1, 2, 0, 0, 0, 0, 0, 0]);
         assert_eq!(ex("rad/s"), [0, 0, -1, 0, 0, 0, 0, 1]);
         assert_eq!(ex("V"), [1, 2, -3, -1, 0, 0, 0, 0]);
