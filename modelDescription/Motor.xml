@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Motor" guid="{563b61e2-ceca-ba03-6183-2bc2fad532a8}" description="DC motor with gearbox and propeller (thesis 2-47..2-66): voltage in; rotor speed, current, shaft torque, thrust and electrical power out; optional inductance; terminal voltage clamped to the supply" author="multirotor-fmu developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="fmi-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="Motor" guid="{3fd201f0-9ba6-0ef9-50dd-411d11ebfae8}" description="DC motor with gearbox and propeller (thesis 2-47..2-66): voltage in; rotor speed, current, shaft torque, thrust and electrical power out; optional inductance; terminal voltage clamped to the supply" author="multirotor-fmu developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="fmi-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="Motor" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="Ohm">
@@ -23,11 +23,11 @@
     <Unit name="V">
       <BaseUnit kg="1" m="2" s="-3" A="-1"/>
     </Unit>
-    <Unit name="N.s2">
-      <BaseUnit kg="1" m="1"/>
+    <Unit name="N.s2/rad2">
+      <BaseUnit kg="1" m="1" rad="-2"/>
     </Unit>
-    <Unit name="N.m.s2">
-      <BaseUnit kg="1" m="2"/>
+    <Unit name="N.m.s2/rad2">
+      <BaseUnit kg="1" m="2" rad="-2"/>
     </Unit>
     <Unit name="m">
       <BaseUnit m="1"/>
@@ -104,11 +104,11 @@
     </ScalarVariable>
     <!-- Index 11 -->
     <ScalarVariable name="thrust_coefficient" valueReference="8" description="b: thrust = b W^2 (static)" causality="parameter" variability="fixed">
-      <Real unit="N.s2" min="0" start="2.4e-7"/>
+      <Real unit="N.s2/rad2" min="0" start="2.4e-7"/>
     </ScalarVariable>
     <!-- Index 12 -->
     <ScalarVariable name="drag_torque_coefficient" valueReference="9" description="d: propeller torque = d W^2" causality="parameter" variability="fixed">
-      <Real unit="N.m.s2" min="0" start="1.44e-9"/>
+      <Real unit="N.m.s2/rad2" min="0" start="1.44e-9"/>
     </ScalarVariable>
     <!-- Index 13 -->
     <ScalarVariable name="propeller_inertia" valueReference="10" description="J_P: propeller inertia" causality="parameter" variability="fixed">

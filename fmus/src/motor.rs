@@ -86,10 +86,14 @@ const MOTOR_FIELDS: [MotorField; 8] = [
 
 /// Propeller parameters: (name, unit, description).
 const PROPELLER_FIELDS: [(&str, &str, &str); 4] = [
-    ("thrust_coefficient", "N.s2", "b: thrust = b W^2 (static)"),
+    (
+        "thrust_coefficient",
+        "N.s2/rad2",
+        "b: thrust = b W^2 (static)",
+    ),
     (
         "drag_torque_coefficient",
-        "N.m.s2",
+        "N.m.s2/rad2",
         "d: propeller torque = d W^2",
     ),
     ("propeller_inertia", "kg.m2", "J_P: propeller inertia"),

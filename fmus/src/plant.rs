@@ -338,22 +338,23 @@ impl<A: AirframeChoice> Plant<A> {
             .as_ref()
             .map_or(f64::INFINITY, |v| v.airframe.rotors[0].max_speed_rad_s);
         let mut clamped = None;
-        for (slot, handle) in self
+        for (rotor_index, (slot, handle)) in self
             .inputs
             .rotor_speeds_rad_s
             .iter_mut()
             .zip(&self.rotor_speeds)
+            .enumerate()
         {
             let commanded = values.real(*handle);
             *slot = commanded.clamp(0.0, max);
             if *slot != commanded {
-                clamped = Some((handle.value_reference(), commanded));
+                clamped = Some((rotor_index + 1, handle.value_reference(), commanded));
             }
         }
         match (clamped, self.clamping) {
-            (Some((vr, commanded)), false) => {
+            (Some((rotor_number, vr, commanded)), false) => {
                 log.warning(format_args!(
-                    "rotor speed input (value reference {vr}) = {commanded} rad/s is outside [0, {max}]: clamped (further clamping in this episode is not reported)"
+                    "input rotor_speed_{rotor_number} (value reference {vr}) = {commanded} rad/s is outside [0, {max}] (the preset's max_speed_rad_s): clamped (further clamping in this episode is not reported)"
                 ));
                 self.clamping = true;
             }
