@@ -3,6 +3,8 @@
 //! `MULTIROTOR_DATA_DIR` or `../shared/data`; without them the test fails under `CI=true` and
 //! passes with a notice otherwise.
 
+mod common;
+
 use multirotor::residual::model::CHANNELS;
 use multirotor::residual::{data_dir, run, Options, ResidualArgs};
 use std::path::PathBuf;
@@ -12,7 +14,7 @@ fn flights() -> Option<PathBuf> {
     if dir.is_dir() {
         return Some(dir);
     }
-    if std::env::var("CI").as_deref() == Ok("true") {
+    if common::on_ci() {
         panic!(
             "CI=true but the Crazyflie flights are missing at {} (set MULTIROTOR_DATA_DIR)",
             dir.display()

@@ -187,11 +187,13 @@ pub fn extract_reusing(
     for (i, (rel, is_dir, shown)) in plan.into_iter().enumerate() {
         let target = dest.join(&rel);
         if is_dir {
-            std::fs::create_dir_all(&target)?;
+            std::fs::create_dir_all(&target)
+                .map_err(|e| Error::io("create the folder", &target, e))?;
             continue;
         }
         if let Some(parent) = target.parent() {
-            std::fs::create_dir_all(parent)?;
+            std::fs::create_dir_all(parent)
+                .map_err(|e| Error::io("create the folder", parent, e))?;
         }
         let cap = limits
             .max_entry_bytes
@@ -271,7 +273,8 @@ pub fn extract_reusing(
                     ),
                 ));
             }
-            out.write_all(&buf[..n])?;
+            out.write_all(&buf[..n])
+                .map_err(|e| Error::io("write", &target, e))?;
         }
         total += bytes;
         if let Some(file) = keep {

@@ -93,11 +93,11 @@ impl fmt::Display for Error {
 
 impl std::error::Error for Error {}
 
-/// A bare `?` on an `io::Error` loses the path: every call site should `map_err` to an
-/// error naming its file (`Error::new(..).file(path)`), as `system.rs` and `ssp.rs` do. The
-/// conversion stays for the sites that still rely on it (archive.rs, results.rs, report.rs).
-impl From<std::io::Error> for Error {
-    fn from(e: std::io::Error) -> Self {
-        Error::new(e.to_string())
+impl Error {
+    /// An I/O failure, naming what was being done and the file: there is deliberately no
+    /// `From<io::Error>`, since a bare `?` would lose the path.
+    pub fn io(doing: &str, path: impl AsRef<Path>, e: std::io::Error) -> Self {
+        let path = path.as_ref();
+        Error::new(format!("cannot {doing} {}: {e}", path.display())).file(path)
     }
 }

@@ -99,7 +99,7 @@ impl Trace {
         for c in &self.columns {
             let _ = write!(line, ",\"{c}\"");
         }
-        writeln!(out, "{line}")?;
+        writeln!(out, "{line}").map_err(|e| Error::io("write", path, e))?;
         let n = self.times.len();
         let every = every.max(1);
         for k in 0..n {
@@ -111,9 +111,9 @@ impl Trace {
             for col in &self.values {
                 let _ = write!(line, ",{:?}", col[k]);
             }
-            writeln!(out, "{line}")?;
+            writeln!(out, "{line}").map_err(|e| Error::io("write", path, e))?;
         }
-        out.flush()?;
+        out.flush().map_err(|e| Error::io("write", path, e))?;
         Ok(())
     }
 }

@@ -69,7 +69,7 @@ pub fn run_to_csv(
             .iter()
             .map(|c| format!("\"{}\"", c.replace('"', "'"))),
     );
-    writeln!(out, "{}", header.join(","))?;
+    writeln!(out, "{}", header.join(",")).map_err(|e| Error::io("write", csv, e))?;
 
     let bar = indicatif::ProgressBar::with_draw_target(
         Some(sys.step_count()),
@@ -116,7 +116,7 @@ pub fn run_to_csv(
         Ok(())
     });
     bar.finish_and_clear();
-    out.flush()?;
+    out.flush().map_err(|e| Error::io("write", csv, e))?;
     let result = result.and_then(|_| sys.terminate());
     match result {
         Ok(()) => {

@@ -26,7 +26,7 @@ fn fmus(test: &str) -> Option<PathBuf> {
         return Some(d);
     }
     let msg = format!("{test}: needs target/fmu/*.fmu (run `cargo run --release -p fmu-build`)");
-    if std::env::var("CI").as_deref() == Ok("true") {
+    if on_ci() {
         panic!("{msg}");
     }
     eprintln!("notice: skipping {msg}");
