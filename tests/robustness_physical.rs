@@ -21,7 +21,18 @@ fn model<'a>(models: &'a [Model], id: &str) -> &'a Model {
 fn rotor_speeds_out_of_range_are_clamped_with_a_warning_and_equal_the_limit() {
     let Some((lib, models)) = setup() else { return };
     let quad = model(&models, "Quadrotor");
-    let max: f64 = quad.by_name("rotor_speed_1").max.unwrap();
+    // The clamp is the preset's speed limit (the `max_rotor_speed` parameter), not a declared
+    // `max` on the inputs: the preset is selectable, so the inputs declare none.
+    let max: f64 = quad
+        .by_name("max_rotor_speed")
+        .start
+        .as_deref()
+        .and_then(|s| s.parse().ok())
+        .expect("max_rotor_speed has a numeric start value");
+    assert!(
+        quad.by_name("rotor_speed_1").max.is_none(),
+        "rotor_speed_1 declares a max again: the preset is selectable, its limit is a parameter"
+    );
     let mut over = Plain::new(&lib, quad);
     let mut limit = Plain::new(&lib, quad);
     over.init();
