@@ -402,3 +402,99 @@ fn master_against_in_process(driver: Option<multirotor::motor::MotorDriver>) -> 
     );
     lowest_current
 }
+
+/// `cosim missions` through the library: both missions (and the step tests) flown by our
+/// master from `systems/`, `missions.json` as issue 4 defines it, the plots written. The
+/// bounds come from the presets, not from the run: energy between the hover power and the
+/// full-throttle power of the vehicle times the flight time, A->B no faster than 100 m at
+/// the top speed.
+#[test]
+fn the_missions_report_flies_both_vehicles_to_b() {
+    use cosim::report::{run_report, ReportOptions};
+    use cosim::shipped::{VehicleKind, MISSION_B_M, MISSION_STOP_TIME_S};
+    let Some(_) = fmus("missions report") else {
+        return;
+    };
+    let out = scratch("missions-report");
+    let options = ReportOptions {
+        out: out.clone(),
+        systems: manifest().join("../systems"),
+        jobs: 2,
+        ..Default::default()
+    };
+    let report = run_report(&options).unwrap();
+    let text = std::fs::read_to_string(out.join("missions.json")).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let vehicles = json.as_object().expect("missions.json: one object");
+    assert_eq!(vehicles.len(), 2, "missions.json: {text}");
+    let distance_m = MISSION_B_M.0.hypot(MISSION_B_M.1);
+    for kind in VehicleKind::ALL {
+        let m = &vehicles
+            .get(kind.stem())
+            .unwrap_or_else(|| panic!("missions.json has no '{}': {text}", kind.stem()));
+        let num = |key: &str| -> f64 {
+            let v = m[key]
+                .as_f64()
+                .unwrap_or_else(|| panic!("{}.{key} is not a number: {}", kind.stem(), m[key]));
+            assert!(v.is_finite(), "{}.{key} = {v}", kind.stem());
+            v
+        };
+        let (time_s, top_speed, energy, error) = (
+            num("time_a_to_b_s"),
+            num("top_speed_m_s"),
+            num("energy_j"),
+            num("final_error_m"),
+        );
+        // Power bounds from the preset: hover (what holding the weight costs; the mission
+        // mean is above it because it climbs, tilts and accelerates for most of the flight,
+        // the short descent and the spin-up below it) and every motor steady at the full
+        // battery voltage (full throttle, which the mission never holds throughout).
+        let vehicle = multirotor::Preset::shipped(kind.preset())
+            .unwrap()
+            .build()
+            .unwrap();
+        let hover_w = multirotor::trim::hover(&vehicle).unwrap().total_power_w;
+        let battery = &vehicle.battery;
+        let full_v = battery
+            .open_circuit_voltage(battery.parameters.initial_state_of_charge)
+            .min(vehicle.motor.max_voltage_v);
+        let full_throttle_w: f64 = (0..vehicle.airframe.rotor_count())
+            .map(|i| {
+                let motor = multirotor::trim::motor_for_rotor(&vehicle, i).unwrap();
+                full_v * motor.steady_current(motor.steady_speed(full_v))
+            })
+            .sum();
+        eprintln!(
+            "{}: A->B {time_s:.2} s, top speed {top_speed:.2} m/s, energy {energy:.1} J (mean {:.2} W; hover {hover_w:.2} W, full throttle {full_throttle_w:.2} W), final error {error:.3} m",
+            kind.stem(),
+            energy / time_s
+        );
+        assert!(error < 0.1, "{}: final error {error} m", kind.stem());
+        assert!(
+            time_s >= distance_m / top_speed && time_s < 0.5 * MISSION_STOP_TIME_S,
+            "{}: A->B in {time_s} s at top speed {top_speed} m/s",
+            kind.stem()
+        );
+        assert!(
+            energy > hover_w * time_s && energy < full_throttle_w * time_s,
+            "{}: {energy} J over {time_s} s: not between hover {hover_w} W and full throttle {full_throttle_w} W",
+            kind.stem()
+        );
+        let outcome = report.missions.iter().find(|o| o.vehicle == kind).unwrap();
+        assert!(outcome.completed && outcome.energy_j == energy);
+    }
+    for png in [
+        "mission.png",
+        "mission-track.png",
+        "forward-thrust.png",
+        "step-roll.png",
+    ] {
+        let bytes = std::fs::read(out.join(png)).unwrap_or_else(|e| panic!("{png}: {e}"));
+        assert!(
+            bytes.len() > 1000 && bytes.starts_with(b"\x89PNG\r\n\x1a\n"),
+            "{png}: not a PNG ({} bytes)",
+            bytes.len()
+        );
+        assert!(report.files.contains(&out.join(png)), "{png} not listed");
+    }
+}
