@@ -1,5 +1,5 @@
 //! The thesis's step tests (Figs 4-24..4-37): every printed "time to reach the command" is
-//! reproduced within +-25 % with the closed-form PD gains, on the thesis presets (numbers as
+//! reproduced within +-15 % with the closed-form PD gains, on the thesis presets (numbers as
 //! printed, ideal rotor speeds as in the thesis's Simulink model) and on the physically
 //! consistent presets; the command is held; the six-motor pitch stays near 0.
 
@@ -26,8 +26,9 @@ fn check_all(consistent: bool) {
             "{label}: thesis {:.2} s | model {reach:.3} s | settle {:?} | overshoot {:.3}",
             test.thesis_reach_time_s, m.settling_time_s, m.overshoot
         );
+        // Measured 0.919 (six-motor x) to 1.116 (thesis-six-motor altitude): +-15 %.
         assert!(
-            (0.75..=1.25).contains(&ratio),
+            (0.85..=1.15).contains(&ratio),
             "{label}: model {reach} s vs thesis {} s",
             test.thesis_reach_time_s
         );
@@ -123,9 +124,19 @@ fn dc_motor_runs_draw_energy_from_the_battery() {
     let v = vehicle("syma-x5c");
     let response = run_step_test(&test, &v, Actuation::DcMotors).unwrap();
     let reach = response.metrics.reach_time_s.unwrap();
+    // The motors' lag can only delay the response against ideal rotor speeds (0.870 s);
+    // measured 1.007 s (the thesis prints 0.80 s for its ideal model): held to +-10 % of that
+    // so a change in the motor, battery or driver model shows.
+    let ideal = run_step_test(&test, &v, Actuation::IdealRotorSpeeds)
+        .unwrap()
+        .metrics
+        .reach_time_s
+        .unwrap();
+    println!("DC motors: reach {reach:.4} s, ideal rotor speeds {ideal:.4} s");
+    assert!(reach > ideal, "DC motors {reach} s, ideal {ideal} s");
     assert!(
-        (0.6..=1.4).contains(&(reach / test.thesis_reach_time_s)),
-        "DC motors: {reach} s"
+        (reach / 1.007 - 1.0).abs() < 0.10,
+        "DC motors: {reach} s (measured 1.007 s)"
     );
     let first = &response.log[0];
     let last = response.log.last().unwrap();

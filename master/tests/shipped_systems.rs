@@ -7,8 +7,10 @@
 //!   `ssp-params`) use the same Jacobi algorithm: they agree with each other to 1e-12.
 //! - Our master evaluates the controller's feedthrough (voltages from the plant state at the
 //!   same point) within the communication point; they see it one step late. On the quadrotor
-//!   roll step, 2 s at h = 1 ms, that is |d qx| ~ 6e-4 (phi ~ 1.2e-3 rad of the 1 rad step) and
-//!   |d z| ~ 5e-4 m: asserted below 3e-3, and nonzero.
+//!   roll step, 2 s at h = 1 ms, that is |d qx| = 5.8e-4 (phi 1.22e-3 rad of the 1 rad step)
+//!   and |d z| = 4.6e-4 m: asserted below 7e-4, 1.5e-3 rad and 6e-4 m, and nonzero.
+//! - Halving the communication step: observed order 1.07-1.23, asserted in 0.9-1.4 (first
+//!   order: the sample-and-hold's one-step delays).
 
 mod common;
 use common::*;
@@ -108,13 +110,17 @@ fn quadrotor_roll_step_agrees_with_libcosim_and_fmpy() {
     run_tool(py, "libcosim", &ssp, "0.001", "2", &lc);
     run_tool(py, "ssp-params", &ssp, "0.001", "2", &fm);
     let (a, b, c) = (read_csv(&ours), read_csv(&lc), read_csv(&fm));
-    for v in ["plant.qx", "plant.z", "plant.phi"] {
+    // Measured 5.8e-4, 4.6e-4 m and 1.22e-3 rad; held 25 % above.
+    for (v, bound) in [("plant.qx", 7e-4), ("plant.z", 6e-4), ("plant.phi", 1.5e-3)] {
         let (d, n) = diff_until(&column(&b, v), &column(&c, v), 2.0);
         eprintln!("{v}: libcosim vs fmpy.simulate_ssp: max |diff| {d:e} over {n} points");
         assert!(n >= 1999 && d <= 1e-12, "{v}: {d:e} over {n}");
         let (d, n) = diff_until(&column(&a, v), &column(&b, v), 2.0);
         eprintln!("{v}: ours vs libcosim (controller feedthrough one step late there): max |diff| {d:e} over {n} points");
-        assert!(n >= 1999 && d < 3e-3 && d > 0.0, "{v}: {d:e} over {n}");
+        assert!(
+            n >= 1999 && d < bound && d > 0.0,
+            "{v}: {d:e} over {n} (bound {bound:e})"
+        );
     }
 }
 
@@ -151,7 +157,7 @@ fn halving_the_communication_step_converges() {
             errors[i - 1],
             errors[i]
         );
-        assert!((0.7..2.5).contains(&order), "order {order}");
+        assert!((0.9..1.4).contains(&order), "order {order}");
     }
 }
 
