@@ -98,102 +98,38 @@ impl StepSpec {
 }
 
 /// The eight step tests (thesis Figs 4-24..4-29 for the quadrotor, 4-31..4-37 for the
-/// six-motor; the printed reach times are those of `multirotor::simulation::thesis_step_tests`).
+/// six-motor): `multirotor::simulation::thesis_step_tests`, the one list of the printed tests
+/// (figure, reach time, amplitude), as systems of the master: which vehicle flies it, which
+/// columns hold the response and the reference, where the step starts and ends.
 pub fn step_tests() -> Vec<StepSpec> {
-    let z0 = START_ALTITUDE_M;
-    let s = |vehicle, axis, figure, time, response, reference, initial, target| StepSpec {
-        vehicle,
-        axis,
-        figure,
-        thesis_reach_time_s: time,
-        response,
-        reference,
-        initial,
-        target,
-    };
-    use VehicleKind::*;
-    vec![
-        s(
-            Quadrotor,
-            "roll",
-            "4-24",
-            0.95,
-            "plant.phi",
-            "reference.phi_ref",
-            0.0,
-            1.0,
-        ),
-        s(
-            Quadrotor,
-            "pitch",
-            "4-25",
-            0.85,
-            "plant.theta",
-            "reference.theta_ref",
-            0.0,
-            1.0,
-        ),
-        s(
-            Quadrotor,
-            "yaw",
-            "4-26",
-            1.0,
-            "plant.psi",
-            "reference.psi_ref",
-            0.0,
-            1.0,
-        ),
-        s(
-            Quadrotor,
-            "altitude",
-            "4-29",
-            0.8,
-            "plant.z",
-            "reference.z_ref",
-            z0,
-            z0 + 1.0,
-        ),
-        s(
-            SixMotor,
-            "roll",
-            "4-31",
-            1.0,
-            "plant.phi",
-            "reference.phi_ref",
-            0.0,
-            1.0,
-        ),
-        s(
-            SixMotor,
-            "yaw",
-            "4-33",
-            0.95,
-            "plant.psi",
-            "reference.psi_ref",
-            0.0,
-            1.0,
-        ),
-        s(
-            SixMotor,
-            "x",
-            "4-34",
-            1.0,
-            "plant.x",
-            "reference.x_ref",
-            0.0,
-            1.0,
-        ),
-        s(
-            SixMotor,
-            "altitude",
-            "4-36",
-            0.85,
-            "plant.z",
-            "reference.z_ref",
-            z0,
-            z0 + 1.0,
-        ),
-    ]
+    use multirotor::simulation::{thesis_step_tests, StepAxis, ThesisLaw};
+    thesis_step_tests()
+        .into_iter()
+        .map(|test| {
+            let vehicle = match test.law {
+                ThesisLaw::Quadrotor => VehicleKind::Quadrotor,
+                ThesisLaw::SixMotor => VehicleKind::SixMotor,
+            };
+            // (axis name, response column, reference column, value before the step)
+            let (axis, response, reference, initial) = match test.axis {
+                StepAxis::Roll => ("roll", "plant.phi", "reference.phi_ref", 0.0),
+                StepAxis::Pitch => ("pitch", "plant.theta", "reference.theta_ref", 0.0),
+                StepAxis::Yaw => ("yaw", "plant.psi", "reference.psi_ref", 0.0),
+                StepAxis::X => ("x", "plant.x", "reference.x_ref", 0.0),
+                StepAxis::Z => ("altitude", "plant.z", "reference.z_ref", START_ALTITUDE_M),
+            };
+            StepSpec {
+                vehicle,
+                axis,
+                figure: test.figure,
+                thesis_reach_time_s: test.thesis_reach_time_s,
+                response,
+                reference,
+                initial,
+                target: initial + test.amplitude,
+            }
+        })
+        .collect()
 }
 
 /// A value in a parameter binding.
