@@ -42,7 +42,8 @@ impl CoefficientTable {
             path: format!("{origin}:{line}"),
             reason,
         };
-        let mut rows: Vec<[f64; 4]> = Vec::new();
+        // Each row with the file line it came from, for the grid errors below.
+        let mut rows: Vec<([f64; 4], usize)> = Vec::new();
         let mut header_seen = false;
         for (index, raw) in text.lines().enumerate() {
             let line_number = index + 1;
@@ -108,31 +109,29 @@ impl CoefficientTable {
                     format!("drag_coefficient {} is negative", row[2]),
                 ));
             }
-            rows.push(row);
+            rows.push((row, line_number));
         }
         if !header_seen {
             return Err(error(1, "no header row".to_string()));
         }
-        let mut angles: Vec<f64> = rows.iter().map(|r| r[0]).collect();
-        let mut speeds: Vec<f64> = rows.iter().map(|r| r[1]).collect();
+        let mut angles: Vec<f64> = rows.iter().map(|(r, _)| r[0]).collect();
+        let mut speeds: Vec<f64> = rows.iter().map(|(r, _)| r[1]).collect();
         angles.sort_by(f64::total_cmp);
         angles.dedup();
         speeds.sort_by(f64::total_cmp);
         speeds.dedup();
-        if angles.is_empty() || speeds.is_empty() || rows.len() != angles.len() * speeds.len() {
+        let last_line = text.lines().count();
+        if rows.is_empty() {
             return Err(error(
-                text.lines().count(),
-                format!(
-                    "not a full grid: {} rows for {} angles x {} airspeeds",
-                    rows.len(),
-                    angles.len(),
-                    speeds.len()
-                ),
+                last_line,
+                "no data rows after the header".to_string(),
             ));
         }
-        let mut drag = vec![f64::NAN; rows.len()];
-        let mut lift = vec![f64::NAN; rows.len()];
-        for row in &rows {
+        let mut drag = vec![f64::NAN; angles.len() * speeds.len()];
+        let mut lift = vec![f64::NAN; angles.len() * speeds.len()];
+        // The line that filled each grid point, to name both lines of a duplicate.
+        let mut line_of = vec![0usize; angles.len() * speeds.len()];
+        for &(row, line_number) in &rows {
             let i = angles
                 .iter()
                 .position(|a| *a == row[0])
@@ -142,17 +141,49 @@ impl CoefficientTable {
                 .position(|s| *s == row[1])
                 .expect("speed is in the grid");
             let k = i * speeds.len() + j;
-            if !drag[k].is_nan() {
+            if line_of[k] != 0 {
                 return Err(error(
-                    1,
+                    line_number,
                     format!(
-                        "duplicate grid point alpha = {} deg, V = {} m/s",
-                        row[0], row[1]
+                        "duplicate grid point alpha = {} deg, V = {} m/s (first on line {})",
+                        row[0], row[1], line_of[k]
                     ),
                 ));
             }
+            line_of[k] = line_number;
             drag[k] = row[2];
             lift[k] = row[3];
+        }
+        let missing: Vec<String> = line_of
+            .iter()
+            .enumerate()
+            .filter(|(_, line)| **line == 0)
+            .map(|(k, _)| {
+                format!(
+                    "({} deg, {} m/s)",
+                    angles[k / speeds.len()],
+                    speeds[k % speeds.len()]
+                )
+            })
+            .collect();
+        if !missing.is_empty() {
+            // A badly broken file can miss thousands: name the first few and count the rest.
+            const SHOWN: usize = 8;
+            let more = if missing.len() > SHOWN {
+                format!(" and {} more", missing.len() - SHOWN)
+            } else {
+                String::new()
+            };
+            return Err(error(
+                last_line,
+                format!(
+                    "not a full grid: {} rows for {} angles x {} airspeeds; missing (angle, airspeed): {}{more}",
+                    rows.len(),
+                    angles.len(),
+                    speeds.len(),
+                    missing[..missing.len().min(SHOWN)].join(", ")
+                ),
+            ));
         }
         Ok(CoefficientTable {
             angles_rad: angles.iter().map(|a| a.to_radians()).collect(),

@@ -158,7 +158,42 @@ fn bad_aerodynamic_tables_are_refused_with_line_numbers() {
     )
     .unwrap_err()
     .to_string();
-    assert!(err.contains("not a full grid"), "{err}");
+    // Lines 2-4 hold (0, 5), (90, 5), (0, 10): (90, 10) is missing, reported at the last line.
+    assert!(
+        err.contains("t.csv:4")
+            && err.contains("not a full grid")
+            && err.contains("(90 deg, 10 m/s)"),
+        "{err}"
+    );
+    assert!(!err.contains("(0 deg, 5 m/s)"), "{err}");
+    // A duplicate names its own line and the first one.
+    let err = CoefficientTable::from_csv(
+        &format!("{header}0,5,0.5,0\n# comment\n90,5,1.1,0\n0,5,0.6,0\n90,5,1.1,0\n"),
+        "t.csv",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("t.csv:5")
+            && err.contains("duplicate grid point alpha = 0 deg, V = 5 m/s (first on line 2)"),
+        "{err}"
+    );
+    // Many missing points: the first few named, the rest counted.
+    let mut sparse = header.to_string();
+    for k in 0..12 {
+        sparse.push_str(&format!("{k},{k},0.5,0\n"));
+    }
+    let err = CoefficientTable::from_csv(&sparse, "t.csv")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("and 124 more") && err.contains("(0 deg, 1 m/s)"),
+        "{err}"
+    );
+    let err = CoefficientTable::from_csv(header, "t.csv")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("no data rows"), "{err}");
     let err = CoefficientTable::from_csv(&format!("{header}120,5,0.5,0\n"), "t.csv")
         .unwrap_err()
         .to_string();
