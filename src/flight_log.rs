@@ -316,6 +316,16 @@ impl FlightLog {
             }
             error(line_number, "", "unreadable row".into())
         };
+        // The attitude quaternion is checked where its line is known: a log is refused at the
+        // file line of its first far-from-unit quaternion (flight-log-format.md, "Bad input").
+        let quaternion_slots = [slot("qw"), slot("qx"), slot("qy"), slot("qz")];
+        let quaternion_error = |line_number: usize, time: f64, norm: f64| {
+            error(
+                line_number,
+                &columns["qw"].3,
+                format!("quaternion norm {norm} is not near 1 (t = {time} s)"),
+            )
+        };
         let time_error = |line_number: usize, now: f64, before: f64| {
             error(
                 line_number,
@@ -378,6 +388,18 @@ impl FlightLog {
                         .map(|(c, scale, offset)| scale * values[*c] + offset),
                 );
                 let time = rows[start + time_slot];
+                let norm = quaternion_slots
+                    .iter()
+                    .map(|&q| rows[start + q] * rows[start + q])
+                    .sum::<f64>()
+                    .sqrt();
+                if !(0.5..=1.5).contains(&norm) {
+                    return (
+                        rows,
+                        first_row_line,
+                        Some(quaternion_error(line_number, time, norm)),
+                    );
+                }
                 if let Some(before) = previous_time {
                     if time <= before {
                         return (
@@ -473,20 +495,10 @@ impl FlightLog {
                 .collect::<Vec<[f64; 3]>>()
         };
         let mut attitude = Vec::with_capacity(rows.len());
-        for (k, row) in rows.iter().enumerate() {
+        for row in &rows {
+            // Near 1 on every row: checked with its line while parsing.
             let q = [qw(row), qx(row), qy(row), qz(row)];
             let norm = q.iter().map(|x| x * x).sum::<f64>().sqrt();
-            if norm < 0.5 || norm > 1.5 {
-                return Err(error(
-                    0,
-                    &columns["qw"].3,
-                    format!(
-                        "sample {} (t = {} s): quaternion norm {norm} is not near 1",
-                        k + 1,
-                        t(row)
-                    ),
-                ));
-            }
             attitude.push(q.map(|x| x / norm));
         }
         let mut log = FlightLog {

@@ -77,6 +77,21 @@ fn time_not_increasing_is_refused() {
 }
 
 #[test]
+fn a_quaternion_far_from_unit_is_refused_at_its_line() {
+    let mut lines: Vec<String> = log_text(200).lines().map(String::from).collect();
+    // Line 91 of the file (a comment, the header, then row 88): qw = 2.
+    lines[90] = lines[90].replacen(",1,1,0,0,0,", ",1,2,0,0,0,", 1);
+    let e = refuse(&lines.join("\n"));
+    assert_eq!((e.line, e.column.as_str()), (91, "qw"), "{e}");
+    assert!(e.to_string().contains("quaternion norm 2"), "{e}");
+    // In the parts of a long log too, and not one line earlier or later.
+    let mut lines: Vec<String> = log_text(25_000).lines().map(String::from).collect();
+    lines[20_001] = lines[20_001].replacen(",1,1,0,0,0,", ",1,0.1,0,0,0,", 1);
+    let e = refuse(&lines.join("\n"));
+    assert_eq!((e.line, e.column.as_str()), (20_002, "qw"), "{e}");
+}
+
+#[test]
 fn too_few_samples_are_refused() {
     let e = refuse(&log_text(MIN_SAMPLES - 1));
     assert!(e.message.contains("too few samples"), "{e}");
