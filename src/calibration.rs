@@ -371,14 +371,12 @@ pub fn read_flight_thrust_samples(
 // Least squares
 // ---------------------------------------------------------------------------------------------
 
-/// Two-sided 97.5 % quantile of Student's t with `dof` degrees of freedom (Cornish-Fisher
-/// expansion about the normal quantile; better than 0.5 % for dof >= 5).
+/// The 97.5 % quantile of Student's t with `dof` degrees of freedom (the half-width factor of
+/// a two-sided 95 % interval), from statrs's inverse CDF (exact to its numerical precision at
+/// every `dof`; the Cornish-Fisher expansion used before was 3 % low at 2 degrees of freedom
+/// and 24 % at 1).
 pub fn student_t_975(dof: usize) -> f64 {
-    let z = 1.959_963_984_540_054_f64;
-    let n = dof.max(1) as f64;
-    z + (z.powi(3) + z) / (4.0 * n)
-        + (5.0 * z.powi(5) + 16.0 * z.powi(3) + 3.0 * z) / (96.0 * n * n)
-        + (3.0 * z.powi(7) + 19.0 * z.powi(5) + 17.0 * z.powi(3) - 15.0 * z) / (384.0 * n.powi(3))
+    crate::residual::select::t_975(dof.max(1) as f64)
 }
 
 /// Result of an ordinary least-squares fit `y = sum_k c_k x_k`.
@@ -401,8 +399,11 @@ impl LinearFit {
     }
 }
 
-/// Ordinary least squares by the normal equations (Gauss-Jordan with partial pivoting; the
-/// problems here have 1-3 unknowns). `design[i]` is the row of regressors of sample `i`.
+/// Ordinary least squares by the normal equations (the problems here have 1-3 unknowns, so
+/// `X^T X` is tiny; its inverse also gives the coefficient variances), inverted with
+/// nalgebra's Cholesky factorisation after scaling to unit diagonal; regressors dependent to
+/// rounding (an eigenvalue of the scaled matrix below 1e-12) are refused as singular.
+/// `design[i]` is the row of regressors of sample `i`.
 pub fn fit_linear(
     design: &[Vec<f64>],
     y: &[f64],
@@ -419,21 +420,41 @@ pub fn fit_linear(
             format!("{n} samples for {p} unknowns"),
         ));
     }
-    let mut normal = vec![vec![0.0; p]; p];
-    let mut rhs = vec![0.0; p];
+    let mut normal = nalgebra::DMatrix::<f64>::zeros(p, p);
+    let mut rhs = nalgebra::DVector::<f64>::zeros(p);
     for (row, &yi) in design.iter().zip(y) {
         for a in 0..p {
             rhs[a] += row[a] * yi;
             for b in 0..p {
-                normal[a][b] += row[a] * row[b];
+                normal[(a, b)] += row[a] * row[b];
             }
         }
     }
-    let inverse =
-        invert(&normal).ok_or_else(|| CalibrationError::data(what, "singular normal equations"))?;
-    let coefficients: Vec<f64> = (0..p)
-        .map(|a| (0..p).map(|b| inverse[a][b] * rhs[b]).sum())
-        .collect();
+    // Scaled to unit diagonal (the regressors' correlation matrix, eigenvalues in (0, p]):
+    // dependent regressors show as an eigenvalue at rounding level, which a factorisation
+    // alone can miss (rounding leaves a tiny positive pivot).
+    let singular = || CalibrationError::data(what, "singular normal equations");
+    let scale = nalgebra::DVector::from_iterator(p, (0..p).map(|a| 1.0 / normal[(a, a)].sqrt()));
+    if scale.iter().any(|s| !s.is_finite()) {
+        return Err(singular());
+    }
+    let correlation = nalgebra::DMatrix::from_fn(p, p, |a, b| normal[(a, b)] * scale[a] * scale[b]);
+    let smallest = correlation
+        .clone()
+        .symmetric_eigenvalues()
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    if !(smallest > 1e-12) {
+        return Err(singular());
+    }
+    let inverse_correlation = nalgebra::linalg::Cholesky::new(correlation)
+        .ok_or_else(singular)?
+        .inverse();
+    let inverse = nalgebra::DMatrix::from_fn(p, p, |a, b| {
+        inverse_correlation[(a, b)] * scale[a] * scale[b]
+    });
+    let coefficients: Vec<f64> = (&inverse * rhs).iter().copied().collect();
     let residual_sq: f64 = design
         .iter()
         .zip(y)
@@ -445,7 +466,7 @@ pub fn fit_linear(
     let variance = residual_sq / (n - p) as f64;
     let t = student_t_975(n - p);
     let ci95_half_width = (0..p)
-        .map(|a| t * (variance * inverse[a][a]).sqrt())
+        .map(|a| t * (variance * inverse[(a, a)]).sqrt())
         .collect();
     Ok(LinearFit {
         coefficients,
@@ -454,39 +475,6 @@ pub fn fit_linear(
         data_rms: (y.iter().map(|v| v * v).sum::<f64>() / n as f64).sqrt(),
         samples: n,
     })
-}
-
-fn invert(matrix: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
-    let p = matrix.len();
-    let mut a: Vec<Vec<f64>> = matrix
-        .iter()
-        .enumerate()
-        .map(|(i, row)| {
-            let mut r = row.clone();
-            r.extend((0..p).map(|j| if i == j { 1.0 } else { 0.0 }));
-            r
-        })
-        .collect();
-    for col in 0..p {
-        let pivot = (col..p).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
-        if a[pivot][col].abs() < 1e-300 {
-            return None;
-        }
-        a.swap(col, pivot);
-        let scale = a[col][col];
-        a[col].iter_mut().for_each(|v| *v /= scale);
-        for row in 0..p {
-            if row != col {
-                let factor = a[row][col];
-                let pivot_row = a[col].clone();
-                a[row]
-                    .iter_mut()
-                    .zip(&pivot_row)
-                    .for_each(|(v, pv)| *v -= factor * pv);
-            }
-        }
-    }
-    Some(a.into_iter().map(|row| row[p..].to_vec()).collect())
 }
 
 /// Least squares through the origin, `y = slope * x`.
@@ -788,10 +776,31 @@ mod tests {
     }
 
     #[test]
+    fn dependent_regressors_are_refused_as_singular() {
+        let design: Vec<Vec<f64>> = (1..10).map(|k| vec![k as f64, 2.0 * k as f64]).collect();
+        let y: Vec<f64> = (1..10).map(|k| k as f64).collect();
+        let error = fit_linear(&design, &y, "collinear")
+            .unwrap_err()
+            .to_string();
+        assert!(error.contains("singular"), "{error}");
+    }
+
+    #[test]
     fn t_quantile_is_close_to_tables() {
-        assert!((student_t_975(10) - 2.228).abs() < 0.01);
-        assert!((student_t_975(30) - 2.042).abs() < 0.002);
-        assert!((student_t_975(100_000) - 1.960).abs() < 1e-3);
+        // Tables of the t distribution (4 decimals), including the small dof where the old
+        // series approximation was poor.
+        for (dof, table) in [
+            (1, 12.7062),
+            (2, 4.3027),
+            (3, 3.1824),
+            (5, 2.5706),
+            (10, 2.2281),
+            (30, 2.0423),
+        ] {
+            let t = student_t_975(dof);
+            assert!((t - table).abs() < 1e-4, "dof {dof}: {t} vs {table}");
+        }
+        assert!((student_t_975(100_000) - 1.959_99).abs() < 1e-4);
     }
 
     #[test]
