@@ -121,7 +121,46 @@ fn brushed_flights_fit_on_some_report_on_others() {
         "yaw: {gain} +- {half}"
     );
     assert!(a.layout_used[2].0 - a.layout_used[2].1 > 0.0);
-    // The mapping's signs and units: hovering flight reads about +1 g on z.
+    // The mapping's signs and units: flight near hover reads about +1 g on body z (specific
+    // force: the rotors hold the weight), nearly nothing on x and y.
+    let mapping =
+        multirotor::flight_log::Mapping::from_file(args.mapping.as_ref().unwrap()).unwrap();
+    for path in args.logs.iter().chain(&args.heldout_logs) {
+        let log = multirotor::flight_log::FlightLog::read(path, Some(&mapping)).unwrap();
+        let heights = log
+            .position_m
+            .as_ref()
+            .expect("the Crazyflie logs have a position");
+        let mut airborne: [Vec<f64>; 3] = Default::default();
+        for (p, a) in heights.iter().zip(&log.accel_m_s2) {
+            if p[2] > 0.1 {
+                for c in 0..3 {
+                    airborne[c].push(a[c]);
+                }
+            }
+        }
+        assert!(
+            airborne[2].len() > 1000,
+            "{}: {} airborne samples",
+            path.display(),
+            airborne[2].len()
+        );
+        let [ax, ay, az] = airborne.map(|mut v| multirotor::flight_log::median(&mut v));
+        println!(
+            "{}: airborne median accel ({ax:.3}, {ay:.3}, {az:.3}) m/s2",
+            path.display()
+        );
+        assert!(
+            (az / 9.81 - 1.0).abs() < 0.05,
+            "{}: median acc z {az} m/s2",
+            path.display()
+        );
+        assert!(
+            ax.abs() < 0.1 * 9.81 && ay.abs() < 0.1 * 9.81,
+            "{}: median acc x, y {ax}, {ay}",
+            path.display()
+        );
+    }
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     for key in ["selected", "refused", "ambiguous"] {

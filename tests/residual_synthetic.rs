@@ -102,9 +102,46 @@ fn assert_found(a: &Analysis, truths: &[(Effect, Vec<(String, f64)>)]) {
                     a.ambiguous
                 )
             });
-        for (((name, truth), (_, lo, hi)), (_, estimate)) in
-            coefficients.iter().zip(&s.ci95).zip(&s.coefficients)
+        // One interval per reported coefficient, under the same names, each with a truth. The
+        // analysis drops a coefficient whose regressor the flight does not excite (the
+        // centre-of-mass height in these flights): only one with nothing injected may be
+        // missing, or an injected error would go unchecked.
+        assert_eq!(
+            s.ci95.len(),
+            s.coefficients.len(),
+            "{}: {:?} vs {:?}",
+            effect.name(),
+            s.coefficients,
+            s.ci95
+        );
+        for (truth_name, truth) in coefficients {
+            if !s.coefficients.iter().any(|(n, _)| n == truth_name) {
+                assert!(
+                    *truth == 0.0,
+                    "{}.{truth_name} = {truth} injected but not reported (reported {:?})",
+                    effect.name(),
+                    s.coefficients
+                );
+            }
+        }
+        for ((coefficient_name, estimate), (ci_name, lo, hi)) in s.coefficients.iter().zip(&s.ci95)
         {
+            assert_eq!(
+                coefficient_name,
+                ci_name,
+                "{}: interval order",
+                effect.name()
+            );
+            let (name, truth) = coefficients
+                .iter()
+                .find(|(n, _)| n == coefficient_name)
+                .unwrap_or_else(|| {
+                    panic!(
+                        "{}: reported coefficient {coefficient_name} has no truth ({:?})",
+                        effect.name(),
+                        coefficients
+                    )
+                });
             // The report's intervals are per coefficient; a test that checks several
             // coefficients at once needs their simultaneous 95 % region (Bonferroni), or it
             // fails by chance far more often than 5 % of the time.

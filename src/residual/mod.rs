@@ -1117,6 +1117,13 @@ pub fn analyse(
             .map(|(j, _)| j)
             .collect()
     };
+    // The accepted effects' columns, their (effect, parameter index) coefficients and whether
+    // the motor lag is among them: what refinement and the intervals work on.
+    let chosen_of = |effects: &[Effect]| -> (Vec<usize>, Vec<(Effect, usize)>, bool) {
+        let chosen: Vec<usize> = effects.iter().flat_map(|e| columns_of(*e)).collect();
+        let coefficients = chosen.iter().map(|&c| kept_coefficients[c]).collect();
+        (chosen, coefficients, effects.contains(&Effect::MotorLag))
+    };
     let designs =
         |lin: &mut Linearisation, theta: &[f64; model::PARAMETER_COUNT], lag_selected: bool| {
             let (y_f, y_h, cf, ch, tau) = lin.build(theta, &kept_coefficients, lag_selected, true);
@@ -1271,13 +1278,7 @@ pub fn analyse(
         selected_effects.push(best);
         // Gauss-Newton on the accepted coefficients through the full model, then every
         // candidate column again at the new point.
-        let chosen: Vec<usize> = selected_effects
-            .iter()
-            .flat_map(|e| columns_of(*e))
-            .collect();
-        let coefficients: Vec<(Effect, usize)> =
-            chosen.iter().map(|&c| kept_coefficients[c]).collect();
-        let lag_selected = selected_effects.contains(&Effect::MotorLag);
+        let (_, coefficients, lag_selected) = chosen_of(&selected_effects);
         if best == Effect::MotorLag {
             theta[lag_index] = lag_tau;
         }
@@ -1289,7 +1290,6 @@ pub fn analyse(
         );
         (design_fit, design_heldout, lag_tau, robust_downweighted) =
             designs(&mut lin, &theta, lag_selected);
-        let _ = lag_tau;
     }
 
     phase("stepwise");
@@ -1359,13 +1359,7 @@ pub fn analyse(
         for index in drop.range() {
             theta[index] = 0.0;
         }
-        let chosen: Vec<usize> = selected_effects
-            .iter()
-            .flat_map(|e| columns_of(*e))
-            .collect();
-        let coefficients: Vec<(Effect, usize)> =
-            chosen.iter().map(|&c| kept_coefficients[c]).collect();
-        let lag_selected = selected_effects.contains(&Effect::MotorLag);
+        let (_, coefficients, lag_selected) = chosen_of(&selected_effects);
         if !coefficients.is_empty() {
             lin.refine(
                 &mut theta,
@@ -1374,21 +1368,15 @@ pub fn analyse(
                 options.gauss_newton_iterations,
             );
         }
-        (design_fit, design_heldout, _, robust_downweighted) =
-            designs(&mut lin, &theta, lag_selected);
+        // The backward check tests on the fitting rows only: no held-out design.
+        (design_fit, _, _, robust_downweighted) = designs(&mut lin, &theta, lag_selected);
     }
-    let _ = &design_heldout;
 
     phase("backward");
     // Intervals from the final linearisation (all accepted effects together).
     let mut selected = Vec::new();
     if !selected_effects.is_empty() {
-        let chosen: Vec<usize> = selected_effects
-            .iter()
-            .flat_map(|e| columns_of(*e))
-            .collect();
-        let coefficients: Vec<(Effect, usize)> =
-            chosen.iter().map(|&c| kept_coefficients[c]).collect();
+        let (chosen, coefficients, _) = chosen_of(&selected_effects);
         let mut last_fit = design_fit.fit(&chosen);
         last_fit.covariance *=
             autocorrelation_inflation(&design_fit.residual(&chosen, &last_fit.theta), 6);
