@@ -445,7 +445,7 @@ pub fn fit_linear(
         .iter()
         .copied()
         .fold(f64::INFINITY, f64::min);
-    if !(smallest > 1e-12) {
+    if smallest.is_nan() || smallest <= 1e-12 {
         return Err(singular());
     }
     let inverse_correlation = nalgebra::linalg::Cholesky::new(correlation)
