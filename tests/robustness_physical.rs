@@ -21,7 +21,14 @@ fn model<'a>(models: &'a [Model], id: &str) -> &'a Model {
 fn rotor_speeds_out_of_range_are_clamped_with_a_warning_and_equal_the_limit() {
     let Some((lib, models)) = setup() else { return };
     let quad = model(&models, "Quadrotor");
-    let max: f64 = quad.by_name("rotor_speed_1").max.unwrap();
+    // The clamping limit is the plant's `max_rotor_speed` parameter (the inputs declare no
+    // max since a selected preset may allow more than the default one).
+    let max: f64 = quad
+        .by_name("max_rotor_speed")
+        .start
+        .as_deref()
+        .and_then(|s| s.parse().ok())
+        .expect("Quadrotor declares a start for max_rotor_speed");
     let mut over = Plain::new(&lib, quad);
     let mut limit = Plain::new(&lib, quad);
     over.init();
