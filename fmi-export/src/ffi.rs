@@ -45,6 +45,41 @@ pub type Fmi2CallbackLogger = Option<
     ),
 >;
 
+/// A logger written in Rust with the one argument the layer passes after the format
+/// (`"%s"`, the message): what a host written in Rust (our tests, benchmarks) hands to
+/// `fmi2Instantiate`. Stable Rust cannot define a variadic function, so the fixed-argument
+/// function is passed as the variadic type; on the C ABIs we build for (x86-64 and AArch64
+/// System V) a call with one `char*` after the format reads it from the same register as a
+/// fixed sixth argument.
+pub type FixedArgumentLogger = unsafe extern "C" fn(
+    env: fmi2ComponentEnvironment,
+    instance_name: fmi2String,
+    status: fmi2Status,
+    category: fmi2String,
+    format: fmi2String,
+    message: fmi2String,
+);
+
+/// The [`FixedArgumentLogger`] as an `fmi2CallbackLogger` (see there for why this is sound for
+/// the layer's `"%s"` calls).
+pub fn host_logger(logger: FixedArgumentLogger) -> Fmi2CallbackLogger {
+    // SAFETY: see FixedArgumentLogger: the layer always calls with exactly one variadic
+    // argument, a `char*`, which the fixed sixth parameter receives on these ABIs.
+    Some(unsafe {
+        std::mem::transmute::<
+            FixedArgumentLogger,
+            unsafe extern "C" fn(
+                fmi2ComponentEnvironment,
+                fmi2String,
+                fmi2Status,
+                fmi2String,
+                fmi2String,
+                ...
+            ),
+        >(logger)
+    })
+}
+
 /// `fmi2CallbackFunctions`.
 #[repr(C)]
 pub struct Fmi2CallbackFunctions {

@@ -71,26 +71,7 @@ struct Host {
 impl Host {
     fn new() -> Host {
         let cap: Box<Mutex<Captured>> = Box::default();
-        let logger: Fmi2CallbackLogger = Some(unsafe {
-            std::mem::transmute::<
-                unsafe extern "C" fn(
-                    *mut c_void,
-                    *const c_char,
-                    c_int,
-                    *const c_char,
-                    *const c_char,
-                    *const c_char,
-                ),
-                unsafe extern "C" fn(
-                    *mut c_void,
-                    *const c_char,
-                    c_int,
-                    *const c_char,
-                    *const c_char,
-                    ...
-                ),
-            >(logger6)
-        });
+        let logger: Fmi2CallbackLogger = host_logger(logger6);
         let functions = Box::new(Fmi2CallbackFunctions {
             logger,
             allocate_memory: None,

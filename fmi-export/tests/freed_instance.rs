@@ -27,26 +27,7 @@ unsafe extern "C" fn quiet(
 
 #[test]
 fn calls_on_a_freed_or_wild_instance_return_error() {
-    let logger: Fmi2CallbackLogger = Some(unsafe {
-        std::mem::transmute::<
-            unsafe extern "C" fn(
-                *mut c_void,
-                *const c_char,
-                c_int,
-                *const c_char,
-                *const c_char,
-                *const c_char,
-            ),
-            unsafe extern "C" fn(
-                *mut c_void,
-                *const c_char,
-                c_int,
-                *const c_char,
-                *const c_char,
-                ...
-            ),
-        >(quiet)
-    });
+    let logger: Fmi2CallbackLogger = host_logger(quiet);
     let functions = Fmi2CallbackFunctions {
         logger,
         allocate_memory: None,

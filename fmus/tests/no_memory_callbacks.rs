@@ -42,26 +42,7 @@ unsafe extern "C" fn logger6(
 }
 
 fn callbacks() -> Fmi2CallbackFunctions {
-    let logger: Fmi2CallbackLogger = Some(unsafe {
-        std::mem::transmute::<
-            unsafe extern "C" fn(
-                *mut c_void,
-                *const c_char,
-                c_int,
-                *const c_char,
-                *const c_char,
-                *const c_char,
-            ),
-            unsafe extern "C" fn(
-                *mut c_void,
-                *const c_char,
-                c_int,
-                *const c_char,
-                *const c_char,
-                ...
-            ),
-        >(logger6)
-    });
+    let logger: Fmi2CallbackLogger = host_logger(logger6);
     Fmi2CallbackFunctions {
         logger,
         allocate_memory: Some(allocate),
