@@ -13,7 +13,7 @@
 mod common;
 
 use common::{
-    fmu_path, input_schedule, inputs_at, model_ids, parse_tables, real_outputs,
+    fmu_path, input_schedule, model_ids, parse_tables, plant_inputs, real_outputs,
     relative_difference, require_fmus_and_venv, run_python, scratch_dir, Start, Table,
 };
 use multirotor::dynamics::{Multirotor, PlantInputs, RigidBodyState, DEFAULT_MAX_STEP_S};
@@ -481,22 +481,6 @@ fn in_process_outputs(
         ("airspeed", e.airspeed_body_m_s.norm()),
         ("on_ground", if vehicle.on_ground { 1.0 } else { 0.0 }),
     ]
-}
-
-fn plant_inputs(id: &str, n: usize, rotors: usize) -> PlantInputs {
-    let mut inputs = PlantInputs::hovering(vec![0.0; rotors]);
-    for (name, x) in inputs_at(id, n) {
-        if let Some(i) = name.strip_prefix("rotor_speed_") {
-            inputs.rotor_speeds_rad_s[i.parse::<usize>().unwrap() - 1] = x;
-        } else {
-            let k = ["wind_x", "wind_y", "wind_z"]
-                .iter()
-                .position(|w| *w == name)
-                .unwrap();
-            inputs.wind_world_m_s[k] = x;
-        }
-    }
-    inputs
 }
 
 #[test]

@@ -7,9 +7,9 @@
 
 mod common;
 
-use common::{inputs_at, relative_difference, Host};
+use common::{inputs_at, plant_inputs, relative_difference, Host};
 use multirotor::dynamics::DEFAULT_MAX_STEP_S;
-use multirotor::dynamics::{substep_count, Multirotor, PlantInputs, RigidBodyState};
+use multirotor::dynamics::{substep_count, Multirotor, RigidBodyState};
 use multirotor::motor::MotorState;
 use multirotor::{trim, Preset};
 use nalgebra::Vector3;
@@ -54,22 +54,6 @@ fn set_inputs(host: &mut Host, id: &str, n: usize) {
             "{id}: set {name} = {x}: {status:?}"
         );
     }
-}
-
-fn plant_inputs(id: &str, n: usize, rotors: usize) -> PlantInputs {
-    let mut inputs = PlantInputs::hovering(vec![0.0; rotors]);
-    for (name, x) in inputs_at(id, n) {
-        if let Some(i) = name.strip_prefix("rotor_speed_") {
-            inputs.rotor_speeds_rad_s[i.parse::<usize>().unwrap() - 1] = x;
-        } else {
-            let k = ["wind_x", "wind_y", "wind_z"]
-                .iter()
-                .position(|w| *w == name)
-                .unwrap();
-            inputs.wind_world_m_s[k] = x;
-        }
-    }
-    inputs
 }
 
 fn plant<M: fmi_export::FmuModel>(id: &str, preset: &str, rotors: usize) {

@@ -601,3 +601,21 @@ pub fn real_outputs(def: &fmi_export::ModelDefinition) -> Vec<String> {
         .map(|v| v.var.name.clone())
         .collect()
 }
+
+/// The plant inputs (rotor speeds, wind) of step `n` of the input schedule of `id`, as the
+/// in-process model takes them.
+pub fn plant_inputs(id: &str, n: usize, rotors: usize) -> multirotor::dynamics::PlantInputs {
+    let mut inputs = multirotor::dynamics::PlantInputs::hovering(vec![0.0; rotors]);
+    for (name, x) in inputs_at(id, n) {
+        if let Some(i) = name.strip_prefix("rotor_speed_") {
+            inputs.rotor_speeds_rad_s[i.parse::<usize>().unwrap() - 1] = x;
+        } else {
+            let k = ["wind_x", "wind_y", "wind_z"]
+                .iter()
+                .position(|w| *w == name)
+                .unwrap();
+            inputs.wind_world_m_s[k] = x;
+        }
+    }
+    inputs
+}
