@@ -209,12 +209,69 @@ pub struct ControllerModel<A: ControllerChoice> {
     /// rotor speeds the drives could not reach, and the moments were lost (six-motor roll
     /// step 191 % overshoot, quadrotor pitch 14.6 %; 39 % and 0.1 % at 0.05 s).
     filtered_supply_v: f64,
+    /// Present rotor speed limits (reused buffer, one per rotor).
+    limits_rad_s: Vec<f64>,
+    /// The last sample of [`ControllerModel::evaluate`], for `fmi2DoStep` to reuse.
+    evaluated: Evaluated,
     _airframe: PhantomData<A>,
 }
 
+/// Number of inputs a sample reads: the measured state, then the references.
+const SAMPLE_INPUTS: usize = STATE_INPUT_NAMES.len() + REFERENCE_INPUTS.len();
+
+/// A sample taken by [`ControllerModel::evaluate`] (outputs at a communication point, state
+/// then restored). The master evaluates the outputs after setting the inputs and then calls
+/// `fmi2DoStep` with the same inputs; the step's sample is the same update from the same
+/// state, so it is taken from here instead of computed twice (it was half the controller's
+/// cost). Valid only while nothing it depends on has changed: the inputs, the sample period
+/// and the filtered supply voltage are compared bit for bit, and everything that changes the
+/// controller's state (a step, a restored FMU state, initialisation) clears `valid`.
+#[derive(Default)]
+struct Evaluated {
+    valid: bool,
+    inputs: [u64; SAMPLE_INPUTS],
+    period_bits: u64,
+    filtered_supply_bits: u64,
+    /// The controller's state after the sample ([`Controller::state`]; `set_state` restores it
+    /// bit for bit).
+    state_after: Vec<f64>,
+    speeds: Vec<f64>,
+    voltages: Vec<f64>,
+}
+
+impl Evaluated {
+    fn matches(
+        &self,
+        inputs: &[f64; SAMPLE_INPUTS],
+        period_s: f64,
+        filtered_supply_v: f64,
+    ) -> bool {
+        self.valid
+            && self.period_bits == period_s.to_bits()
+            && self.filtered_supply_bits == filtered_supply_v.to_bits()
+            && self
+                .inputs
+                .iter()
+                .zip(inputs)
+                .all(|(bits, value)| *bits == value.to_bits())
+    }
+}
+
 impl<A: ControllerChoice> ControllerModel<A> {
-    fn measured_state(&self, values: &Values) -> Result<RigidBodyState, String> {
-        let v: Vec<f64> = self.state_inputs.iter().map(|h| values.real(*h)).collect();
+    /// The inputs a sample reads, in [`SAMPLE_INPUTS`] order.
+    fn sample_inputs(&self, values: &Values) -> [f64; SAMPLE_INPUTS] {
+        let mut inputs = [0.0; SAMPLE_INPUTS];
+        for (input, handle) in inputs
+            .iter_mut()
+            .zip(self.state_inputs.iter().chain(&self.reference_inputs))
+        {
+            *input = values.real(*handle);
+        }
+        inputs
+    }
+
+    fn measured_state(inputs: &[f64; SAMPLE_INPUTS]) -> Result<RigidBodyState, String> {
+        let v = &inputs[..STATE_INPUT_NAMES.len()];
         let quaternion = Quaternion::new(v[3], v[4], v[5], v[6]);
         if quaternion.norm() < 1e-6 {
             return Err(format!(
@@ -231,12 +288,8 @@ impl<A: ControllerChoice> ControllerModel<A> {
         })
     }
 
-    fn reference(&self, values: &Values) -> Reference {
-        let r: Vec<f64> = self
-            .reference_inputs
-            .iter()
-            .map(|h| values.real(*h))
-            .collect();
+    fn reference(inputs: &[f64; SAMPLE_INPUTS]) -> Reference {
+        let r = &inputs[STATE_INPUT_NAMES.len()..];
         Reference {
             x_m: r[0],
             y_m: r[1],
@@ -247,21 +300,26 @@ impl<A: ControllerChoice> ControllerModel<A> {
         }
     }
 
-    /// One controller sample: rotor speed references and voltages for the present inputs.
-    fn sample(&mut self, dt_s: f64, values: &Values) -> Result<(Vec<f64>, Vec<f64>), String> {
-        let state = self.measured_state(values)?;
-        let reference = self.reference(values);
+    /// One controller sample: rotor speed references and voltages for the given inputs.
+    fn sample(
+        &mut self,
+        dt_s: f64,
+        inputs: &[f64; SAMPLE_INPUTS],
+    ) -> Result<(Vec<f64>, Vec<f64>), String> {
+        let state = Self::measured_state(inputs)?;
+        let reference = Self::reference(inputs);
         let supply = self.filtered_supply_v;
-        let limits: Vec<f64> = self
-            .motors
-            .iter()
-            .map(|m| m.steady_speed(m.terminal_voltage(supply, supply)))
-            .collect();
+        self.limits_rad_s.clear();
+        self.limits_rad_s.extend(
+            self.motors
+                .iter()
+                .map(|m| m.steady_speed(m.terminal_voltage(supply, supply))),
+        );
         let controller = self
             .controller
             .as_mut()
             .ok_or("the controller is not initialised")?;
-        controller.set_rotor_speed_limits(&limits);
+        controller.set_rotor_speed_limits(&self.limits_rad_s);
         let speeds = controller.update(dt_s, &state, &reference);
         let voltages = speeds_to_voltages(&self.motors, &speeds);
         Ok((speeds, voltages))
@@ -276,21 +334,55 @@ impl<A: ControllerChoice> ControllerModel<A> {
         }
     }
 
-    /// Outputs at the present communication point, leaving the internal state untouched.
+    /// Outputs at the present communication point, leaving the internal state untouched;
+    /// the sample is kept for `fmi2DoStep` ([`Evaluated`]).
     fn evaluate(&mut self, values: &mut Values) -> Result<(), String> {
+        self.evaluated.valid = false;
+        let inputs = self.sample_inputs(values);
+        let period_s = self.sample_period_s;
         let saved = self
             .controller
             .as_ref()
             .ok_or("the controller is not initialised")?
             .state();
-        let result = self.sample(self.sample_period_s, values);
-        self.controller
-            .as_mut()
-            .expect("checked above")
-            .set_state(&saved)?;
+        let result = self.sample(period_s, &inputs);
+        let controller = self.controller.as_mut().expect("checked above");
+        let state_after = controller.state();
+        controller.set_state(&saved)?;
         let (speeds, voltages) = result?;
         self.write(values, &speeds, &voltages);
+        let evaluated = &mut self.evaluated;
+        for (bits, value) in evaluated.inputs.iter_mut().zip(&inputs) {
+            *bits = value.to_bits();
+        }
+        evaluated.period_bits = period_s.to_bits();
+        evaluated.filtered_supply_bits = self.filtered_supply_v.to_bits();
+        evaluated.state_after = state_after;
+        evaluated.speeds = speeds;
+        evaluated.voltages = voltages;
+        evaluated.valid = true;
         Ok(())
+    }
+
+    /// The step's sample: the evaluated one when it was taken for the same inputs, period
+    /// and supply voltage from the present state (then the controller moves to the state
+    /// that sample left), otherwise a new one.
+    fn step_sample(&mut self, h: f64, values: &Values) -> Result<(Vec<f64>, Vec<f64>), String> {
+        let inputs = self.sample_inputs(values);
+        if self.evaluated.matches(&inputs, h, self.filtered_supply_v) {
+            self.evaluated.valid = false;
+            let controller = self
+                .controller
+                .as_mut()
+                .ok_or("the controller is not initialised")?;
+            controller.set_state(&self.evaluated.state_after)?;
+            return Ok((
+                std::mem::take(&mut self.evaluated.speeds),
+                std::mem::take(&mut self.evaluated.voltages),
+            ));
+        }
+        self.evaluated.valid = false;
+        self.sample(h, &inputs)
     }
 }
 
@@ -405,6 +497,8 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
             sample_period_s: 1e-3,
             supply_filter_time_constant: ctx.real("supply_filter_time_constant")?,
             filtered_supply_v: 0.0,
+            limits_rad_s: Vec::with_capacity(A::ROTOR_COUNT),
+            evaluated: Evaluated::default(),
             _airframe: PhantomData,
         })
     }
@@ -433,6 +527,7 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
                 .map(|h| values.real(*h))
                 .collect(),
         };
+        self.evaluated.valid = false;
         let (controller, motors) = configuration.build::<A>()?;
         self.controller = Some(controller);
         self.motors = motors;
@@ -446,7 +541,7 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
     }
 
     fn do_step(&mut self, _t: f64, h: f64, values: &mut Values, _log: &Logger) -> StepOutcome {
-        match self.sample(h, values) {
+        match self.step_sample(h, values) {
             Ok((speeds, voltages)) => {
                 self.sample_period_s = h;
                 // Exact discretisation of the first-order filter over the step.
@@ -492,6 +587,8 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
             None
         };
         reader.finish()?;
+        // The controller's state is replaced (or rebuilt): an earlier evaluation is stale.
+        self.evaluated.valid = false;
         if !(period.is_finite() && period > 0.0) {
             return Err(format!(
                 "the saved sample period {period} is not a positive number"

@@ -62,6 +62,16 @@ impl Allocation {
             .map(|w2| w2.max(0.0).sqrt())
             .collect()
     }
+
+    /// [`Allocation::speeds`] in the buffer of `speeds_squared` (the same `sqrt` of each,
+    /// without a second allocation).
+    pub fn into_speeds(self) -> Vec<f64> {
+        let mut speeds = self.speeds_squared;
+        for w in &mut speeds {
+            *w = w.max(0.0).sqrt();
+        }
+        speeds
+    }
 }
 
 /// Allocation over chosen rows of an airframe's `E_B`.

@@ -514,20 +514,20 @@ impl Controller for CascadedController {
         let tilt_limited = tilt_limited || pusher_limited;
 
         // Allocation.
-        let demand: Vec<f64> = self
-            .allocator
-            .axes()
-            .iter()
-            .map(|axis| match axis {
+        // At most the six wrench axes: on the stack, not a `Vec` per update.
+        let axes = self.allocator.axes();
+        let mut demand = [0.0; 6];
+        for (entry, axis) in demand.iter_mut().zip(axes) {
+            *entry = match axis {
                 WrenchAxis::Fx => pusher_force,
                 WrenchAxis::Fy => 0.0,
                 WrenchAxis::Fz => thrust,
                 WrenchAxis::Mx => torque.x,
                 WrenchAxis::My => torque.y,
                 WrenchAxis::Mz => torque.z,
-            })
-            .collect();
-        let allocation = self.allocator.allocate_prioritised(&demand);
+            };
+        }
+        let allocation = self.allocator.allocate_prioritised(&demand[..axes.len()]);
         self.tilt_limited = tilt_limited;
         self.primary_saturated = allocation.primary_saturated;
         self.yaw_limited = allocation.saturated;
@@ -542,7 +542,7 @@ impl Controller for CascadedController {
             primary_saturated: allocation.primary_saturated,
             yaw_scale: allocation.yaw_scale,
         };
-        allocation.speeds()
+        allocation.into_speeds()
     }
 
     fn reset(&mut self) {
