@@ -3,13 +3,16 @@
 //! ```text
 //! cargo run --release -p fmu-build              # build and write target/fmu/*.fmu
 //! cargo run --release -p fmu-build -- --check   # fail if modelDescription/ is stale
+//! cargo run --release -p fmu-build -- --keep-symbols   # the library unstripped (profiling)
 //! ```
 //!
 //! Each FMU is a zip (FMI 2.0 section 2.3) with `modelDescription.xml`,
 //! `binaries/linux64/<modelIdentifier>.so` (the one library, which picks the model by GUID),
 //! `resources/presets/` (the preset files and aerodynamic tables the models read through
-//! `fmuResourceLocation`) and `documentation/index.html`. The generated XML of every FMU is
-//! also written to `modelDescription/` at the repository root, where it is committed.
+//! `fmuResourceLocation`) and `documentation/index.html`. The packaged library of a release
+//! build has its symbol table stripped (the exports stay); `target/release` keeps it. The
+//! generated XML of every FMU is also written to `modelDescription/` at the repository root,
+//! where it is committed.
 
 mod documentation;
 
@@ -28,6 +31,7 @@ struct Options {
     check_only: bool,
     out_dir: PathBuf,
     profile: String,
+    keep_symbols: bool,
 }
 
 fn parse_options() -> Result<Options, String> {
@@ -36,6 +40,7 @@ fn parse_options() -> Result<Options, String> {
         check_only: false,
         out_dir: root.join("target").join("fmu"),
         profile: "release".to_string(),
+        keep_symbols: false,
     };
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
@@ -43,8 +48,9 @@ fn parse_options() -> Result<Options, String> {
             "--check" => options.check_only = true,
             "--out" => options.out_dir = PathBuf::from(args.next().ok_or("--out needs a folder")?),
             "--debug" => options.profile = "debug".to_string(),
+            "--keep-symbols" => options.keep_symbols = true,
             "-h" | "--help" => {
-                println!("usage: fmu-build [--check] [--out DIR] [--debug]\n  --check  only compare modelDescription/ with the generated XML (exit 1 if stale)\n  --out    where the .fmu files go (default target/fmu)\n  --debug  package the debug build of the library");
+                println!("usage: fmu-build [--check] [--out DIR] [--debug] [--keep-symbols]\n  --check  only compare modelDescription/ with the generated XML (exit 1 if stale)\n  --out    where the .fmu files go (default target/fmu)\n  --debug  package the debug build of the library\n  --keep-symbols  package the release library with its symbol table (for profilers; stripped by default)");
                 std::process::exit(0);
             }
             other => return Err(format!("unknown option `{other}` (try --help)")),
@@ -97,6 +103,37 @@ fn build_library(profile: &str) -> Result<PathBuf, String> {
         Ok(library)
     } else {
         Err(format!("the built library is not at {}", library.display()))
+    }
+}
+
+/// A copy of the release library without its symbol table (`.symtab`/`.strtab`, about a
+/// fifth of the file), for the FMUs: a smaller archive and one shorter inflate when a master
+/// loads them. The dynamic symbol table (the `fmi2*` exports) stays, so hosts still find
+/// every function. The built library itself is left as it is: `tools/robustness/run` runs
+/// valgrind on `target/release/libmultirotor_fmus.so` and wants its function names. Without
+/// binutils' `strip` the library is packaged as built (with a notice).
+fn stripped_copy(library: &Path) -> Result<PathBuf, String> {
+    let stripped = library.with_file_name("libmultirotor_fmus.stripped.so");
+    let status = Command::new("strip")
+        .arg("--strip-all")
+        .arg("-o")
+        .arg(&stripped)
+        .arg(library)
+        .status();
+    match status {
+        Ok(status) if status.success() => Ok(stripped),
+        Ok(status) => Err(format!(
+            "strip --strip-all -o {} {} failed ({status})",
+            stripped.display(),
+            library.display()
+        )),
+        Err(e) => {
+            eprintln!(
+                "fmu-build: NOTICE: cannot run `strip` ({e}): the FMUs carry the library with its symbol table ({})",
+                library.display()
+            );
+            Ok(library.to_path_buf())
+        }
     }
 }
 
@@ -182,7 +219,12 @@ fn run(options: Options) -> Result<(), String> {
     for file in &stale {
         println!("updated {file}");
     }
-    let library_path = build_library(&options.profile)?;
+    let built = build_library(&options.profile)?;
+    let library_path = if options.profile == "release" && !options.keep_symbols {
+        stripped_copy(&built)?
+    } else {
+        built
+    };
     let library =
         std::fs::read(&library_path).map_err(|e| format!("{}: {e}", library_path.display()))?;
     std::fs::create_dir_all(&options.out_dir)
