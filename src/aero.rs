@@ -274,8 +274,15 @@ impl BodyAerodynamics {
         let drag = -dynamic_pressure_area * drag_coefficient * direction;
         let body_z = Vector3::z();
         let across = body_z - body_z.dot(&direction) * direction;
-        let lift = if across.norm() > 1e-9 && alpha.sin() != 0.0 {
-            -alpha.sin().signum() * dynamic_pressure_area * lift_coefficient * across.normalize()
+        let across_norm = across.norm();
+        // `sin(alpha) = v_a.z / |v_a|` exactly (alpha = atan2(v_a.z, v_a.x)): its sign is
+        // that of v_a.z, and it is zero exactly when v_a.z is, without evaluating sin(atan2)
+        // (which also gave sin(pi) = 1.2e-16, a lift at exactly level backward flight).
+        let lift = if across_norm > 1e-9 && airspeed_body_m_s.z != 0.0 {
+            -airspeed_body_m_s.z.signum()
+                * dynamic_pressure_area
+                * lift_coefficient
+                * (across / across_norm)
         } else {
             Vector3::zeros()
         };

@@ -22,7 +22,7 @@
 //! `z < 0`.
 
 use crate::airframe::{Airframe, RotorEnvironment, Wrench};
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 
 /// Default largest internal integration step (s). At 1 kHz the RK4 truncation error of the
 /// shipped vehicles is far below the effects the model describes (see the order test).
@@ -161,18 +161,37 @@ impl Multirotor {
 
     /// Right-hand side of the equations of motion at a state (free flight).
     pub fn evaluate(&self, state: &RigidBodyState, inputs: &PlantInputs) -> Evaluation {
+        self.evaluate_rotated(state, &state.attitude.to_rotation_matrix(), inputs)
+    }
+
+    /// [`Multirotor::evaluate`] with the body-to-world rotation matrix of `state.attitude`.
+    /// One matrix per evaluation instead of a quaternion rotation for each of the wind,
+    /// the floor's normal, gravity and the position rate: the matrix costs about one
+    /// quaternion rotation, each product half of one, and the normal and gravity in the body
+    /// are the matrix's last row (`R^T z`) without arithmetic.
+    fn evaluate_rotated(
+        &self,
+        state: &RigidBodyState,
+        rotation: &Rotation3<f64>,
+        inputs: &PlantInputs,
+    ) -> Evaluation {
         let airframe = &self.airframe;
-        let world_to_body = state.attitude.inverse();
-        let airspeed_body = state.velocity_body_m_s - world_to_body * inputs.wind_world_m_s;
+        let body_to_world = rotation.matrix();
+        let airspeed_body = state.velocity_body_m_s - body_to_world.tr_mul(&inputs.wind_world_m_s);
+        let world_up_in_body = Vector3::new(
+            body_to_world[(2, 0)],
+            body_to_world[(2, 1)],
+            body_to_world[(2, 2)],
+        );
         let environment = RotorEnvironment {
             airspeed_body_m_s: airspeed_body,
             angular_velocity_body_rad_s: state.angular_velocity_body_rad_s,
             height_m: state.position_m.z,
-            world_up_in_body: world_to_body * Vector3::z(),
+            world_up_in_body,
         };
         let mut wrench = airframe.rotor_wrench(&inputs.rotor_speeds_rad_s, &environment);
         wrench += airframe.body_wrench(&airspeed_body);
-        let gravity_body = world_to_body * Vector3::new(0.0, 0.0, -airframe.gravity_m_s2);
+        let gravity_body = world_up_in_body * -airframe.gravity_m_s2;
         let omega = state.angular_velocity_body_rad_s;
         let specific_force = wrench.force_n / airframe.mass_kg;
         let velocity_rate = specific_force + gravity_body - omega.cross(&state.velocity_body_m_s);
@@ -189,12 +208,22 @@ impl Multirotor {
     }
 
     fn derivative(&self, state: &RigidBodyState, inputs: &PlantInputs) -> [f64; 13] {
-        Self::rates(state, &self.evaluate(state, inputs))
+        let rotation = state.attitude.to_rotation_matrix();
+        Self::rates(
+            state,
+            &rotation,
+            &self.evaluate_rotated(state, &rotation, inputs),
+        )
     }
 
-    /// The state derivative at `state` from its right-hand side `evaluation`.
-    fn rates(state: &RigidBodyState, evaluation: &Evaluation) -> [f64; 13] {
-        let position_rate = state.attitude * state.velocity_body_m_s;
+    /// The state derivative at `state` (body-to-world `rotation`) from its right-hand side
+    /// `evaluation`.
+    fn rates(
+        state: &RigidBodyState,
+        rotation: &Rotation3<f64>,
+        evaluation: &Evaluation,
+    ) -> [f64; 13] {
+        let position_rate = rotation * state.velocity_body_m_s;
         let q = state.attitude.quaternion();
         let w = state.angular_velocity_body_rad_s;
         // q' = 1/2 q (x) (0, w)
@@ -225,8 +254,8 @@ impl Multirotor {
 
     /// The upward world-frame force of rotors and aerodynamics in `evaluation` (at the
     /// present state) exceeds the weight.
-    fn lifts_off(&self, evaluation: &Evaluation) -> bool {
-        let upward_force = (self.state.attitude * evaluation.wrench.force_n).z;
+    fn lifts_off(&self, rotation: &Rotation3<f64>, evaluation: &Evaluation) -> bool {
+        let upward_force = (rotation * evaluation.wrench.force_n).z;
         upward_force > self.airframe.mass_kg * self.airframe.gravity_m_s2
     }
 
@@ -244,9 +273,10 @@ impl Multirotor {
     pub fn rk4_step(&mut self, inputs: &PlantInputs, h: f64) {
         // The right-hand side at the present state: the lift-off test on the floor and the
         // first stage both need it (one evaluation, not two).
-        let first = self.evaluate(&self.state, inputs);
+        let rotation = self.state.attitude.to_rotation_matrix();
+        let first = self.evaluate_rotated(&self.state, &rotation, inputs);
         if self.on_ground {
-            if !self.lifts_off(&first) {
+            if !self.lifts_off(&rotation, &first) {
                 self.time_s += h;
                 return;
             }
@@ -260,7 +290,7 @@ impl Multirotor {
             }
             RigidBodyState::from_array(&y)
         };
-        let k1 = Self::rates(&self.state, &first);
+        let k1 = Self::rates(&self.state, &rotation, &first);
         let k2 = self.derivative(&stage(&k1, h / 2.0), inputs);
         let k3 = self.derivative(&stage(&k2, h / 2.0), inputs);
         let k4 = self.derivative(&stage(&k3, h), inputs);
@@ -292,8 +322,9 @@ impl Multirotor {
 
     /// Evaluation at the present state, with the floor's contact force when resting on it.
     pub fn evaluate_now(&self, inputs: &PlantInputs) -> Evaluation {
-        let mut evaluation = self.evaluate(&self.state, inputs);
-        if self.on_ground && !self.lifts_off(&evaluation) {
+        let rotation = self.state.attitude.to_rotation_matrix();
+        let mut evaluation = self.evaluate_rotated(&self.state, &rotation, inputs);
+        if self.on_ground && !self.lifts_off(&rotation, &evaluation) {
             // At rest: the floor balances everything; an accelerometer reads -g in the body.
             evaluation.velocity_rate_body_m_s2 = Vector3::zeros();
             evaluation.angular_acceleration_rad_s2 = Vector3::zeros();
