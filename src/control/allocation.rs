@@ -158,8 +158,6 @@ impl Allocator {
         })
     }
 
-    /// Lowers the rotor speed limits (rad/s) to what the drives can reach now; limits above
-    /// the airframe's `max_speed_rad_s` (and non-finite ones) leave the rated limit.
     /// The largest force (N) or moment the rotors give along `axis` with every rotor that
     /// pushes that way at its present speed limit (the others at rest).
     pub fn capacity(&self, axis: WrenchAxis) -> f64 {
@@ -171,20 +169,10 @@ impl Allocator {
             .sum()
     }
 
+    /// Lowers the rotor speed limits (rad/s) to what the drives can reach now; limits above
+    /// the airframe's `max_speed_rad_s` (and non-finite ones) leave the rated limit.
     pub fn set_speed_limits(&mut self, limits_rad_s: &[f64]) {
-        for ((upper, rated), limit) in self
-            .upper
-            .iter_mut()
-            .zip(&self.rated_upper)
-            .zip(limits_rad_s)
-        {
-            let squared = limit * limit;
-            *upper = if limit.is_finite() && *limit > 0.0 && squared < *rated {
-                squared
-            } else {
-                *rated
-            };
-        }
+        lower_squared_speed_limits(&mut self.upper, &self.rated_upper, limits_rad_s);
     }
 
     /// The axes a vehicle can control: `[Fz, Mx, My, Mz]`, plus `Fx` when rotors thrusting
@@ -545,4 +533,18 @@ pub fn pusher_capacity_n(airframe: &Airframe) -> f64 {
         .filter(|r| r.axis.x > 0.5)
         .map(|r| r.thrust_coefficient_n_s2 * r.max_speed_rad_s * r.max_speed_rad_s * r.axis.x)
         .sum()
+}
+
+/// The rule of [`Allocator::set_speed_limits`] for any set of squared-speed bounds: each
+/// `upper` becomes the square of its present limit (rad/s) where that is positive, finite
+/// and below the rated bound, and the rated bound otherwise.
+pub fn lower_squared_speed_limits(upper: &mut [f64], rated_upper: &[f64], limits_rad_s: &[f64]) {
+    for ((upper, rated), limit) in upper.iter_mut().zip(rated_upper).zip(limits_rad_s) {
+        let squared = limit * limit;
+        *upper = if limit.is_finite() && *limit > 0.0 && squared < *rated {
+            squared
+        } else {
+            *rated
+        };
+    }
 }

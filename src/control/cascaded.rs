@@ -39,7 +39,7 @@
 //! error; roll/pitch rates: thrust/attitude saturation; yaw rate: the yaw moment scaled
 //! down), and every integrator is clamped to a limit.
 
-use super::allocation::{pusher_capacity_n, Allocator, WrenchAxis};
+use super::allocation::{self, pusher_capacity_n, Allocator, WrenchAxis};
 use super::{check_state, require_gain, require_gain_or_zero, Controller, Reference};
 use crate::airframe::Airframe;
 use crate::dynamics::RigidBodyState;
@@ -583,18 +583,6 @@ impl Controller for CascadedController {
     fn set_rotor_speed_limits(&mut self, limits_rad_s: &[f64]) {
         self.allocator.set_speed_limits(limits_rad_s);
         // The same rule as the allocator's: a limit above the rated one leaves the rated one.
-        for ((upper, rated), limit) in self
-            .upper
-            .iter_mut()
-            .zip(&self.rated_upper)
-            .zip(limits_rad_s)
-        {
-            let squared = limit * limit;
-            *upper = if limit.is_finite() && *limit > 0.0 && squared < *rated {
-                squared
-            } else {
-                *rated
-            };
-        }
+        allocation::lower_squared_speed_limits(&mut self.upper, &self.rated_upper, limits_rad_s);
     }
 }
