@@ -3,9 +3,9 @@
 //! tests/python/serialize_restore.py, a new process, feeds a fresh instance truncated and
 //! garbage images (which must be refused with a logged message), then restores the real
 //! bytes and continues with the same inputs: the outputs must match bit for bit. The
-//! restoring instance is initialized with the same start values first (what hosts do); for
-//! the models whose state carries their whole configuration (COLD_RESTORE) also an instance
-//! that was only instantiated.
+//! restoring instance is initialized with the same start values first (what hosts do), and
+//! also an instance that was only instantiated: every model carries its configuration in its
+//! state and the layer carries the parameters.
 
 mod common;
 
@@ -17,18 +17,6 @@ use common::{
 const DT: f64 = 1e-3;
 const BEFORE: usize = 150;
 const AFTER: usize = 200;
-/// Models whose serialized state restores into a never-initialized instance: all of them (the
-/// models carry their configuration in their state, the layer carries the parameters).
-const COLD_RESTORE: &[&str] = &[
-    "Quadrotor",
-    "SixMotor",
-    "Motor",
-    "Battery",
-    "QuadController",
-    "SixMotorController",
-    "StepReference",
-    "MissionPlanner",
-];
 
 fn case_json(id: &str) -> String {
     let def = multirotor_fmus::registered_models()
@@ -58,11 +46,10 @@ fn case_json(id: &str) -> String {
         .collect();
     let outputs: Vec<String> = real_outputs(def).iter().map(|o| json_str(o)).collect();
     format!(
-        "{{\"name\": {}, \"fmu\": {}, \"dt\": {}, \"steps_before\": {BEFORE}, \"steps_after\": {AFTER}, \"cold\": {}, \"start_values\": {{{}}}, \"schedule\": [{}], \"outputs\": [{}]}}",
+        "{{\"name\": {}, \"fmu\": {}, \"dt\": {}, \"steps_before\": {BEFORE}, \"steps_after\": {AFTER}, \"cold\": true, \"start_values\": {{{}}}, \"schedule\": [{}], \"outputs\": [{}]}}",
         json_str(id),
         json_str(&fmu_path(id).display().to_string()),
         json_f64(DT),
-        COLD_RESTORE.contains(&id),
         start.join(", "),
         schedule.join(", "),
         outputs.join(", ")
@@ -89,11 +76,10 @@ fn serialized_state_restores_in_a_fresh_process_bit_for_bit() {
 
     for id in &ids {
         let continued = read_table(&dir.join(format!("{id}.continued.txt")));
-        let mut restorations = vec![("an initialized", "restored")];
-        if COLD_RESTORE.contains(&id.as_str()) {
-            restorations.push(("a never-initialized", "cold"));
-        }
-        for (how, file) in restorations {
+        for (how, file) in [
+            ("an initialized", "restored"),
+            ("a never-initialized", "cold"),
+        ] {
             let restored = read_table(&dir.join(format!("{id}.{file}.txt")));
             assert_eq!(continued.columns, restored.columns, "{id}");
             assert_eq!(continued.rows.len(), AFTER, "{id}");
