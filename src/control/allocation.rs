@@ -172,7 +172,19 @@ impl Allocator {
     /// Lowers the rotor speed limits (rad/s) to what the drives can reach now; limits above
     /// the airframe's `max_speed_rad_s` (and non-finite ones) leave the rated limit.
     pub fn set_speed_limits(&mut self, limits_rad_s: &[f64]) {
-        lower_squared_speed_limits(&mut self.upper, &self.rated_upper, limits_rad_s);
+        for ((upper, rated), limit) in self
+            .upper
+            .iter_mut()
+            .zip(&self.rated_upper)
+            .zip(limits_rad_s)
+        {
+            let squared = limit * limit;
+            *upper = if limit.is_finite() && *limit > 0.0 && squared < *rated {
+                squared
+            } else {
+                *rated
+            };
+        }
     }
 
     /// The axes a vehicle can control: `[Fz, Mx, My, Mz]`, plus `Fx` when rotors thrusting
@@ -209,6 +221,12 @@ impl Allocator {
     /// `pinv` of the chosen rows of `E_B`: the general (4-6) / (4-12).
     pub fn pseudo_inverse(&self) -> &DMatrix<f64> {
         &self.pseudo_inverse
+    }
+
+    /// The present squared rotor speed bounds `W_max,i^2` (rad^2/s^2) the allocation holds
+    /// to: the rated ones lowered by [`Allocator::set_speed_limits`].
+    pub fn upper_squared_speeds(&self) -> &[f64] {
+        &self.upper
     }
 
     /// The demanded components produced by squared rotor speeds (`B W^2`).
@@ -520,9 +538,14 @@ impl<T: Copy> std::ops::DerefMut for Scratch<T> {
     }
 }
 
-/// Whether any rotor thrusts mainly along body x (a pusher).
+/// Whether a rotor thrusts mainly along body x (a pusher).
+pub fn is_pusher(rotor: &crate::airframe::Rotor) -> bool {
+    rotor.axis.x.abs() > 0.5
+}
+
+/// Whether any rotor is a pusher ([`is_pusher`]).
 pub fn has_pushers(airframe: &Airframe) -> bool {
-    airframe.rotors.iter().any(|r| r.axis.x.abs() > 0.5)
+    airframe.rotors.iter().any(is_pusher)
 }
 
 /// Largest forward force the pushers can give together (N).
@@ -533,18 +556,4 @@ pub fn pusher_capacity_n(airframe: &Airframe) -> f64 {
         .filter(|r| r.axis.x > 0.5)
         .map(|r| r.thrust_coefficient_n_s2 * r.max_speed_rad_s * r.max_speed_rad_s * r.axis.x)
         .sum()
-}
-
-/// The rule of [`Allocator::set_speed_limits`] for any set of squared-speed bounds: each
-/// `upper` becomes the square of its present limit (rad/s) where that is positive, finite
-/// and below the rated bound, and the rated bound otherwise.
-pub fn lower_squared_speed_limits(upper: &mut [f64], rated_upper: &[f64], limits_rad_s: &[f64]) {
-    for ((upper, rated), limit) in upper.iter_mut().zip(rated_upper).zip(limits_rad_s) {
-        let squared = limit * limit;
-        *upper = if limit.is_finite() && *limit > 0.0 && squared < *rated {
-            squared
-        } else {
-            *rated
-        };
-    }
 }

@@ -39,7 +39,7 @@
 //! error; roll/pitch rates: thrust/attitude saturation; yaw rate: the yaw moment scaled
 //! down), and every integrator is clamped to a limit.
 
-use super::allocation::{self, pusher_capacity_n, Allocator, WrenchAxis};
+use super::allocation::{pusher_capacity_n, Allocator, WrenchAxis};
 use super::{check_state, require_gain, require_gain_or_zero, Controller, Reference};
 use crate::airframe::Airframe;
 use crate::dynamics::RigidBodyState;
@@ -211,12 +211,6 @@ pub struct CascadedController {
     inertia: Matrix3<f64>,
     allocator: Allocator,
     pusher_capacity_n: f64,
-    /// `pinv` of the allocation rows, rotor-major (`pinv[i * axes + k]`), kept here so that
-    /// the pusher force can be fitted to the rotors' bounds without allocating per update.
-    pseudo_inverse: Vec<f64>,
-    /// Present `W_max,i^2` (from [`Controller::set_rotor_speed_limits`]) and the rated ones.
-    upper: Vec<f64>,
-    rated_upper: Vec<f64>,
     velocity_integral: Vector3<f64>,
     rate_integral: Vector3<f64>,
     /// Saturation flags of the previous update (they gate the integrators).
@@ -261,15 +255,6 @@ impl CascadedController {
         } else {
             0.0
         };
-        let pinv = allocator.pseudo_inverse();
-        let pseudo_inverse = (0..pinv.nrows())
-            .flat_map(|i| (0..pinv.ncols()).map(move |k| pinv[(i, k)]))
-            .collect();
-        let rated_upper: Vec<f64> = airframe
-            .rotors
-            .iter()
-            .map(|r| r.max_speed_rad_s * r.max_speed_rad_s)
-            .collect();
         Ok(CascadedController {
             gains,
             mass_kg: airframe.mass_kg,
@@ -277,9 +262,6 @@ impl CascadedController {
             inertia: airframe.inertia_kg_m2,
             allocator,
             pusher_capacity_n,
-            pseudo_inverse,
-            upper: rated_upper.clone(),
-            rated_upper,
             velocity_integral: Vector3::zeros(),
             rate_integral: Vector3::zeros(),
             tilt_limited: false,
@@ -481,14 +463,15 @@ impl Controller for CascadedController {
         let mut pusher_limited = false;
         if let Some(fx) = self.allocator.index_of(WrenchAxis::Fx) {
             if pusher_force > 0.0 {
+                // The allocator's pseudo-inverse and present squared-speed bounds: the pusher
+                // share fits the same limits the allocation will be held to.
                 let axes = self.allocator.axes();
-                let k_count = axes.len();
+                let pinv = self.allocator.pseudo_inverse();
                 let mut scale: f64 = 1.0;
-                for (i, upper) in self.upper.iter().enumerate() {
-                    let row = &self.pseudo_inverse[i * k_count..(i + 1) * k_count];
+                for (i, upper) in self.allocator.upper_squared_speeds().iter().enumerate() {
                     let mut base = 0.0;
                     for (k, axis) in axes.iter().enumerate() {
-                        base += row[k]
+                        base += pinv[(i, k)]
                             * match axis {
                                 WrenchAxis::Fz => thrust,
                                 WrenchAxis::Mx => torque.x,
@@ -496,7 +479,7 @@ impl Controller for CascadedController {
                                 _ => 0.0,
                             };
                     }
-                    let push = row[fx] * pusher_force;
+                    let push = pinv[(i, fx)] * pusher_force;
                     let bound = PUSHER_HEADROOM * upper;
                     // Shares at the round-off of the pseudo-inverse do not bound the force.
                     if push > 1e-9 * bound {
@@ -582,7 +565,5 @@ impl Controller for CascadedController {
 
     fn set_rotor_speed_limits(&mut self, limits_rad_s: &[f64]) {
         self.allocator.set_speed_limits(limits_rad_s);
-        // The same rule as the allocator's: a limit above the rated one leaves the rated one.
-        allocation::lower_squared_speed_limits(&mut self.upper, &self.rated_upper, limits_rad_s);
     }
 }

@@ -106,7 +106,7 @@ pub fn speeds_to_voltages(motors: &[DcMotor], rotor_speeds_rad_s: &[f64]) -> Vec
 /// Airframes without pushers are returned unchanged.
 pub fn allocation_model(airframe: &crate::airframe::Airframe) -> crate::airframe::Airframe {
     let mut model = airframe.clone();
-    for rotor in model.rotors.iter_mut().filter(|r| r.axis.x.abs() > 0.5) {
+    for rotor in model.rotors.iter_mut().filter(|r| allocation::is_pusher(r)) {
         rotor.drag_torque_coefficient_n_m_s2 = 0.0;
     }
     model
