@@ -73,10 +73,7 @@ impl fmt::Display for Error {
             context.push(format!("variable '{v}'"));
         }
         if let Some(t) = self.time {
-            // 12 significant decimals: 6 * 0.1 shows as 0.6, not 0.6000000000000001.
-            let shown = format!("{t:.12}");
-            let shown = shown.trim_end_matches('0').trim_end_matches('.');
-            context.push(format!("time {shown} s"));
+            context.push(format!("time {} s", seconds(t)));
         }
         if let Some(p) = &self.file {
             context.push(format!("file {}", p.display()));
@@ -100,4 +97,14 @@ impl Error {
         let path = path.as_ref();
         Error::new(format!("cannot {doing} {}: {e}", path.display())).file(path)
     }
+}
+
+/// A simulation time as messages show it: 12 decimals, trailing zeros dropped (6 * 0.1
+/// shows as 0.6, not 0.6000000000000001).
+pub(crate) fn seconds(t: f64) -> String {
+    let shown = format!("{t:.12}");
+    shown
+        .trim_end_matches('0')
+        .trim_end_matches('.')
+        .to_string()
 }

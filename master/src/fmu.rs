@@ -248,15 +248,14 @@ impl FmuCache {
     /// file (same canonical path) and it may be instantiated more than once per process.
     pub fn load(&mut self, path: &Path, workdir: &Path, limits: &Limits) -> Result<Arc<Fmu>> {
         let key = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
-        if let Some((_, fmu)) = self
-            .loaded
-            .iter()
-            .find(|(k, f)| *k == key && !f.only_once_per_process)
-        {
+        if let Some((_, fmu)) = self.loaded.iter().find(|(k, _)| *k == key) {
             return Ok(fmu.clone());
         }
         let fmu = Arc::new(Fmu::load_reusing(path, workdir, limits, &mut self.written)?);
-        self.loaded.push((key, fmu.clone()));
+        // One that may be instantiated only once per process is never shared.
+        if !fmu.only_once_per_process {
+            self.loaded.push((key, fmu.clone()));
+        }
         Ok(fmu)
     }
 }

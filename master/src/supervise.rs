@@ -33,7 +33,7 @@
 //! untrusted by the parent (bounded lengths, lossy UTF-8, the folder it removes must be a
 //! `cosim-*` folder directly in the expected working folder).
 
-use crate::error::{Error, Result};
+use crate::error::{seconds, Error, Result};
 use crate::results::{self, error_file_for, RunSummary};
 use crate::system::Options;
 use std::io::{Read, Seek, SeekFrom, Write};
@@ -274,15 +274,6 @@ pub fn signal_name(sig: i32) -> String {
         .find(|(s, _)| *s == sig)
         .map(|(_, n)| n.to_string())
         .unwrap_or_else(|| format!("signal {sig}"))
-}
-
-fn seconds(t: f64) -> String {
-    // As Error's Display: 12 decimals, trailing zeros dropped (0.6, not 0.6000000000000001).
-    let shown = format!("{t:.12}");
-    shown
-        .trim_end_matches('0')
-        .trim_end_matches('.')
-        .to_string()
 }
 
 impl Crash {

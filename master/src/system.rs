@@ -235,9 +235,7 @@ impl System {
                 return Err(Error::new(format!("missing SSP file {}", path.display())).file(path));
             }
             let root = workdir.path().join("ssp");
-            std::fs::create_dir(&root).map_err(|e| {
-                Error::new(format!("cannot create {}: {e}", root.display())).file(&root)
-            })?;
+            std::fs::create_dir(&root).map_err(|e| Error::io("create", &root, e))?;
             crate::archive::extract(path, &root, &options.limits)?;
             let ssd = root.join("SystemStructure.ssd");
             if !ssd.is_file() {
