@@ -505,20 +505,18 @@ impl Instance {
         // Outside Initialization Mode only the value references need checking: one pass
         // over the indices; the per-variable loop (which names the bad one) when it fails.
         let known = self.def.by_type[crate::description::type_slot(t)].len();
-        let all_known = vrs.iter().all(|&vr| (vr as usize) < known);
-        for &vr in vrs {
-            if all_known && !in_init {
-                break;
-            }
-            let p = self.var_for(func, t, vr)?;
-            if in_init && !self.def.variables[p].gettable_in_init() {
-                let name = self.def.variables[p].var.name.clone();
-                return Err(self.fail(
-                    func,
-                    format_args!(
-                        "local variable \"{name}\" is not available in Initialization Mode"
-                    ),
-                ));
+        if in_init || !vrs.iter().all(|&vr| (vr as usize) < known) {
+            for &vr in vrs {
+                let p = self.var_for(func, t, vr)?;
+                if in_init && !self.def.variables[p].gettable_in_init() {
+                    let name = self.def.variables[p].var.name.clone();
+                    return Err(self.fail(
+                        func,
+                        format_args!(
+                            "local variable \"{name}\" is not available in Initialization Mode"
+                        ),
+                    ));
+                }
             }
         }
         if in_init && self.init_dirty {

@@ -369,8 +369,10 @@ impl<A: ControllerChoice> ControllerModel<A> {
     /// that sample left), otherwise a new one.
     fn step_sample(&mut self, h: f64, values: &Values) -> Result<(Vec<f64>, Vec<f64>), String> {
         let inputs = self.sample_inputs(values);
-        if self.evaluated.matches(&inputs, h, self.filtered_supply_v) {
-            self.evaluated.valid = false;
+        let reusable = self.evaluated.matches(&inputs, h, self.filtered_supply_v);
+        // Either way the kept sample is used up: the step moves the controller on.
+        self.evaluated.valid = false;
+        if reusable {
             let controller = self
                 .controller
                 .as_mut()
@@ -381,7 +383,6 @@ impl<A: ControllerChoice> ControllerModel<A> {
                 std::mem::take(&mut self.evaluated.voltages),
             ));
         }
-        self.evaluated.valid = false;
         self.sample(h, &inputs)
     }
 }
