@@ -433,7 +433,8 @@ pub struct MasterOrderLoop {
     steps: u64,
     limits: Vec<f64>,
     voltages: Vec<f64>,
-    speeds: Vec<f64>,
+    /// The plant's inputs of the step: the motors' clamped rotor speeds of t_k, held.
+    plant_inputs: PlantInputs,
 }
 
 impl MasterOrderLoop {
@@ -476,7 +477,10 @@ impl MasterOrderLoop {
             steps: 0,
             limits: vec![0.0; n],
             voltages: vec![0.0; n],
-            speeds: vec![0.0; n],
+            plant_inputs: PlantInputs {
+                rotor_speeds_rad_s: vec![0.0; n],
+                wind_world_m_s: Vector3::zeros(),
+            },
         })
     }
 
@@ -536,17 +540,17 @@ impl MasterOrderLoop {
         }
         // The plant clamps its rotor speed inputs to [0, max_speed].
         let max_speed = self.plant.airframe.rotors[0].max_speed_rad_s;
+        let substeps = crate::dynamics::substep_count(h, MOTOR_MAX_STEP_S);
         let mut total_current = 0.0;
         for (((motor, state), &voltage), speed) in self
             .motors
             .iter()
             .zip(self.motor_states.iter_mut())
             .zip(&self.voltages)
-            .zip(self.speeds.iter_mut())
+            .zip(self.plant_inputs.rotor_speeds_rad_s.iter_mut())
         {
             total_current += motor.outputs(state, voltage, supply, 0.0).current_a;
             *speed = state.rotor_speed_rad_s.clamp(0.0, max_speed);
-            let substeps = crate::dynamics::substep_count(h, MOTOR_MAX_STEP_S);
             motor.step(state, voltage, supply, h, substeps);
         }
         self.filtered_supply_v += (1.0 - (-h / self.supply_filter_time_constant_s).exp())
@@ -557,12 +561,8 @@ impl MasterOrderLoop {
         self.state_of_charge = battery.step(self.state_of_charge, total_current, h);
         self.previous_current_a = self.held_current_a;
         self.held_current_a = total_current;
-        let inputs = PlantInputs {
-            rotor_speeds_rad_s: self.speeds.clone(),
-            wind_world_m_s: Vector3::zeros(),
-        };
         self.plant
-            .advance(&inputs, h, crate::dynamics::DEFAULT_MAX_STEP_S);
+            .advance(&self.plant_inputs, h, crate::dynamics::DEFAULT_MAX_STEP_S);
         self.steps += 1;
     }
 }

@@ -255,7 +255,6 @@ impl Prepared {
             declared_filtered.push(filtered);
             declared_wrenches.push(wrenches);
             measured.push(std::array::from_fn(|_| series.next().unwrap()));
-            let n = segment.len();
             let mut kept = Vec::new();
             let mut k = edge;
             while k + edge < n {
@@ -372,24 +371,22 @@ fn reject_measurement_outliers(
 
 /// [`reject_measurement_outliers`] of one channel.
 fn reject_channel_outliers(measured: &mut [f64], predicted: &[f64]) -> usize {
+    let residual: Vec<f64> = measured.iter().zip(predicted).map(|(m, p)| m - p).collect();
+    let medians = crate::flight_log::running_median(&residual, 5);
+    let mut deviations: Vec<f64> = residual
+        .iter()
+        .zip(&medians)
+        .map(|(r, m)| (r - m).abs())
+        .collect();
+    let scale = 1.4826 * crate::flight_log::median(&mut deviations);
+    if scale <= 0.0 {
+        return 0;
+    }
     let mut count = 0;
-    {
-        let residual: Vec<f64> = measured.iter().zip(predicted).map(|(m, p)| m - p).collect();
-        let medians = crate::flight_log::running_median(&residual, 5);
-        let mut deviations: Vec<f64> = residual
-            .iter()
-            .zip(&medians)
-            .map(|(r, m)| (r - m).abs())
-            .collect();
-        let scale = 1.4826 * crate::flight_log::median(&mut deviations);
-        if scale <= 0.0 {
-            return 0;
-        }
-        for k in 0..residual.len() {
-            if (residual[k] - medians[k]).abs() > 8.0 * scale {
-                measured[k] = predicted[k] + medians[k];
-                count += 1;
-            }
+    for k in 0..residual.len() {
+        if (residual[k] - medians[k]).abs() > 8.0 * scale {
+            measured[k] = predicted[k] + medians[k];
+            count += 1;
         }
     }
     count
