@@ -526,18 +526,11 @@ impl MasterOrderLoop {
         let h = self.step_s;
         let supply = self.battery_voltage_v();
         let filtered = self.filtered_supply_v;
-        for (limit, motor) in self.limits.iter_mut().zip(&self.motors) {
-            *limit = motor.steady_speed(motor.terminal_voltage(filtered, filtered));
-        }
+        crate::control::rotor_speed_limits_into(&self.motors, filtered, &mut self.limits);
         self.controller.set_rotor_speed_limits(&self.limits);
         let measured = self.measured_state();
         let references = self.controller.update(h, &measured, reference);
-        for ((voltage, motor), speed) in self.voltages.iter_mut().zip(&self.motors).zip(&references)
-        {
-            *voltage = motor
-                .steady_voltage(speed.max(0.0))
-                .clamp(0.0, motor.parameters.max_voltage_v);
-        }
+        crate::control::speeds_to_voltages_into(&self.motors, &references, &mut self.voltages);
         // The plant clamps its rotor speed inputs to [0, max_speed].
         let max_speed = self.plant.airframe.rotors[0].max_speed_rad_s;
         let substeps = crate::dynamics::substep_count(h, MOTOR_MAX_STEP_S);

@@ -19,8 +19,9 @@ use fmi_export::{
     StepOutcome, StrRef, Values, Variable,
 };
 use multirotor::control::{
-    speeds_to_voltages, CascadedController, CascadedGains, Controller, Reference,
-    ThesisQuadController, ThesisQuadGains, ThesisSixMotorController, ThesisSixMotorGains,
+    rotor_speed_limits_into, speeds_to_voltages, CascadedController, CascadedGains, Controller,
+    Reference, ThesisQuadController, ThesisQuadGains, ThesisSixMotorController,
+    ThesisSixMotorGains,
 };
 use multirotor::dynamics::RigidBodyState;
 use multirotor::motor::DcMotor;
@@ -309,12 +310,8 @@ impl<A: ControllerChoice> ControllerModel<A> {
         let state = Self::measured_state(inputs)?;
         let reference = Self::reference(inputs);
         let supply = self.filtered_supply_v;
-        self.limits_rad_s.clear();
-        self.limits_rad_s.extend(
-            self.motors
-                .iter()
-                .map(|m| m.steady_speed(m.terminal_voltage(supply, supply))),
-        );
+        self.limits_rad_s.resize(self.motors.len(), 0.0);
+        rotor_speed_limits_into(&self.motors, supply, &mut self.limits_rad_s);
         let controller = self
             .controller
             .as_mut()

@@ -84,15 +84,31 @@ pub trait Controller {
 /// inverse ([`DcMotor::steady_voltage`]), each clamped to `[0, max_voltage]` of its motor.
 /// `motors[i]` drives rotor `i`.
 pub fn speeds_to_voltages(motors: &[DcMotor], rotor_speeds_rad_s: &[f64]) -> Vec<f64> {
-    motors
-        .iter()
-        .zip(rotor_speeds_rad_s)
-        .map(|(motor, &speed)| {
-            motor
-                .steady_voltage(speed.max(0.0))
-                .clamp(0.0, motor.parameters.max_voltage_v)
-        })
-        .collect()
+    let mut voltages = vec![0.0; motors.len().min(rotor_speeds_rad_s.len())];
+    speeds_to_voltages_into(motors, rotor_speeds_rad_s, &mut voltages);
+    voltages
+}
+
+/// [`speeds_to_voltages`] into a buffer the caller keeps (no allocation per step).
+pub fn speeds_to_voltages_into(
+    motors: &[DcMotor],
+    rotor_speeds_rad_s: &[f64],
+    voltages: &mut [f64],
+) {
+    for ((voltage, motor), &speed) in voltages.iter_mut().zip(motors).zip(rotor_speeds_rad_s) {
+        *voltage = motor
+            .steady_voltage(speed.max(0.0))
+            .clamp(0.0, motor.parameters.max_voltage_v);
+    }
+}
+
+/// The rotor speed limits (rad/s) the motors reach at full command from a (filtered)
+/// supply voltage: what a controller is given through
+/// [`Controller::set_rotor_speed_limits`]. `limits[i]` is rotor `i`'s.
+pub fn rotor_speed_limits_into(motors: &[DcMotor], supply_v: f64, limits_rad_s: &mut [f64]) {
+    for (limit, motor) in limits_rad_s.iter_mut().zip(motors) {
+        *limit = motor.steady_speed(motor.terminal_voltage(supply_v, supply_v));
+    }
 }
 
 /// The airframe as the controllers' allocation sees it: the pushers' drag torque (about
