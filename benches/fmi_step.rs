@@ -326,11 +326,11 @@ fn main() {
         let h = 1e-3;
         let mut fmi = || plant.step(h);
         let mut rk4 = || in_process.advance(keep(&inputs), h, h);
-        // What the plant FMU computes per step besides the step: the outputs need one more
-        // right-hand side at the new state (specific force, angular acceleration).
+        // What the plant FMU computes per step: the step and one more right-hand side at the
+        // new state for the outputs (specific force, angular acceleration), with the rotor
+        // terms of the held speeds computed once for both.
         let mut rk4_and_outputs = || {
-            in_process_outputs.advance(keep(&inputs), h, h);
-            keep(in_process_outputs.evaluate_now(keep(&inputs)));
+            keep(in_process_outputs.advance_and_evaluate(keep(&inputs), h, h));
         };
         let r = interleaved(
             samples,
@@ -347,7 +347,7 @@ fn main() {
             &stats(&r[1]),
         );
         report(
-            &format!("{tag}: in-process rk4 step + evaluate_now"),
+            &format!("{tag}: in-process rk4 step + outputs' evaluation"),
             &stats(&r[2]),
         );
         report_ratio(
@@ -355,7 +355,7 @@ fn main() {
             &ratios(&r[0], &r[1]),
         );
         report_ratio(
-            &format!("{tag}: fmi doStep / rk4 step + evaluate_now"),
+            &format!("{tag}: fmi doStep / rk4 step + outputs' evaluation"),
             &ratios(&r[0], &r[2]),
         );
         drop(plant);

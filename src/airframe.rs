@@ -108,6 +108,49 @@ impl Rotor {
         })
     }
 
+    /// The speed the rotor turns at for a command: within `[0, max_speed_rad_s]`.
+    #[inline]
+    pub fn clamp_speed(&self, commanded_rad_s: f64) -> f64 {
+        commanded_rad_s.clamp(0.0, self.max_speed_rad_s)
+    }
+
+    /// Thrust `b W^2` without any effect (N).
+    #[inline]
+    fn static_thrust_n(&self, speed_rad_s: f64) -> f64 {
+        self.thrust_coefficient_n_s2 * speed_rad_s * speed_rad_s
+    }
+
+    /// The moment of the rotor's `force` about the centre of mass plus its reaction torque,
+    /// for a rotor at `speed_rad_s` giving `thrust_n` along its axis.
+    #[inline]
+    fn thrust_and_reaction_torque_n_m(
+        &self,
+        speed_rad_s: f64,
+        thrust_n: f64,
+        force_n: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        // The reaction torque scales with the thrust changes in the same way (the effects
+        // act on the blade's inflow, which changes lift and drag together).
+        let torque_ratio = thrust_n / self.static_thrust_n(speed_rad_s).max(f64::MIN_POSITIVE);
+        let reaction = if speed_rad_s > 0.0 {
+            -self.spin.sign()
+                * self.drag_torque_coefficient_n_m_s2
+                * speed_rad_s
+                * speed_rad_s
+                * torque_ratio
+                * self.axis
+        } else {
+            Vector3::zeros()
+        };
+        self.position_m.cross(force_n) + reaction
+    }
+
+    /// `-s J W`: the gyroscopic torque is this times `w x n`.
+    #[inline]
+    fn gyroscopic_scale(&self, speed_rad_s: f64) -> f64 {
+        -self.spin.sign() * self.rotor_inertia_kg_m2 * speed_rad_s
+    }
+
     /// The column of `E_B` for this rotor: the wrench per unit `W^2`.
     pub fn wrench_per_speed_squared(&self) -> Vector6<f64> {
         let force = self.thrust_coefficient_n_s2 * self.axis;
@@ -139,6 +182,28 @@ impl std::ops::AddAssign for Wrench {
         self.force_n += other.force_n;
         self.torque_n_m += other.torque_n_m;
     }
+}
+
+/// What an airframe's rotor wrench takes from the rotor speeds alone, filled once per step
+/// by [`Airframe::rotor_loads_into`]: the clamped speeds, and, when no rotor effect depends
+/// on the state, each rotor's whole wrench but its gyroscopic torque. An RK4 step evaluates
+/// the rotors four times (five with the outputs) at the same held speeds; this is the part
+/// of that work that does not change between the evaluations.
+#[derive(Debug, Clone, Default)]
+pub struct RotorLoads {
+    /// Rotor speeds clamped to `[0, max_speed_rad_s]`, in rotor order (rad/s).
+    speeds_rad_s: Vec<f64>,
+    /// Per rotor; empty when a state-dependent rotor effect is enabled.
+    fixed: Vec<FixedRotorWrench>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct FixedRotorWrench {
+    force_n: Vector3<f64>,
+    /// Moment of the thrust plus the reaction torque (N m).
+    torque_n_m: Vector3<f64>,
+    /// `-s J W`, the factor of `w x n` in the gyroscopic torque (kg m^2/s).
+    gyroscopic_scale: f64,
 }
 
 /// What the rotors see of the flow and the floor at one instant.
@@ -283,64 +348,125 @@ impl Airframe {
         rotor_speeds_rad_s: &[f64],
         environment: &RotorEnvironment,
     ) -> Wrench {
-        let effects = &self.effects;
-        let omega = environment.angular_velocity_body_rad_s;
         let mut total = Wrench::default();
         for (rotor, &commanded_speed) in self.rotors.iter().zip(rotor_speeds_rad_s) {
-            let speed = commanded_speed.clamp(0.0, rotor.max_speed_rad_s);
-            let mut thrust = rotor.thrust_coefficient_n_s2 * speed * speed;
-            // Hub velocity relative to the air, split along and across the rotor axis.
-            let hub_airspeed = environment.airspeed_body_m_s + omega.cross(&rotor.position_m);
-            let axial_airspeed = hub_airspeed.dot(&rotor.axis);
-            if effects.advance_ratio.enabled {
-                let j = advance_ratio(axial_airspeed, speed, rotor.diameter_m);
-                let ratio = 1.0
-                    + effects.advance_ratio.ct_ratio_linear * j
-                    + effects.advance_ratio.ct_ratio_quadratic * j * j;
-                thrust *= ratio.max(0.0);
+            total += self.one_rotor_wrench(rotor, rotor.clamp_speed(commanded_speed), environment);
+        }
+        total
+    }
+
+    /// The wrench of one rotor turning at `speed` (already clamped), with every enabled
+    /// rotor effect.
+    #[inline]
+    fn one_rotor_wrench(
+        &self,
+        rotor: &Rotor,
+        speed: f64,
+        environment: &RotorEnvironment,
+    ) -> Wrench {
+        let effects = &self.effects;
+        let omega = environment.angular_velocity_body_rad_s;
+        let mut thrust = rotor.static_thrust_n(speed);
+        // Hub velocity relative to the air, split along and across the rotor axis.
+        let hub_airspeed = environment.airspeed_body_m_s + omega.cross(&rotor.position_m);
+        let axial_airspeed = hub_airspeed.dot(&rotor.axis);
+        if effects.advance_ratio.enabled {
+            let j = advance_ratio(axial_airspeed, speed, rotor.diameter_m);
+            let ratio = 1.0
+                + effects.advance_ratio.ct_ratio_linear * j
+                + effects.advance_ratio.ct_ratio_quadratic * j * j;
+            thrust *= ratio.max(0.0);
+        }
+        if effects.induced_inflow.enabled {
+            thrust =
+                (thrust - effects.induced_inflow.coefficient_kg * speed * axial_airspeed).max(0.0);
+        }
+        if effects.ground_effect.enabled {
+            let rotor_height =
+                environment.height_m + environment.world_up_in_body.dot(&rotor.position_m);
+            let radius = 0.5 * rotor.diameter_m;
+            // Cheeseman-Bennett, limited at h = R/2 where it would otherwise diverge; only
+            // for rotors that blow towards the floor.
+            let facing_floor = rotor.axis.dot(&environment.world_up_in_body);
+            if facing_floor > 0.0 {
+                let height = rotor_height.max(0.5 * radius);
+                let ratio = radius / (4.0 * height);
+                thrust /= 1.0 - effects.ground_effect.coefficient * facing_floor * ratio * ratio;
             }
-            if effects.induced_inflow.enabled {
-                thrust = (thrust - effects.induced_inflow.coefficient_kg * speed * axial_airspeed)
-                    .max(0.0);
+        }
+        let mut force = thrust * rotor.axis;
+        if effects.rotor_drag.enabled {
+            let in_plane = hub_airspeed - axial_airspeed * rotor.axis;
+            force -= effects.rotor_drag.coefficient_kg * speed * in_plane;
+        }
+        Wrench {
+            force_n: force,
+            torque_n_m: rotor.thrust_and_reaction_torque_n_m(speed, thrust, &force)
+                + rotor.gyroscopic_scale(speed) * omega.cross(&rotor.axis),
+        }
+    }
+
+    /// Whether any enabled effect makes a rotor's thrust or force depend on the state
+    /// (airspeed, body rate, height): then each evaluation computes every rotor anew.
+    fn rotor_effects_enabled(&self) -> bool {
+        let e = &self.effects;
+        e.advance_ratio.enabled
+            || e.induced_inflow.enabled
+            || e.ground_effect.enabled
+            || e.rotor_drag.enabled
+    }
+
+    /// Fills `loads` with what the rotors' wrench takes from the rotor speeds alone, for
+    /// [`Airframe::rotor_wrench_with_loads`] at every stage of a step whose speeds are held.
+    pub fn rotor_loads_into(&self, rotor_speeds_rad_s: &[f64], loads: &mut RotorLoads) {
+        loads.speeds_rad_s.clear();
+        loads.fixed.clear();
+        loads.speeds_rad_s.extend(
+            self.rotors
+                .iter()
+                .zip(rotor_speeds_rad_s)
+                .map(|(rotor, &commanded)| rotor.clamp_speed(commanded)),
+        );
+        if self.rotor_effects_enabled() {
+            return;
+        }
+        loads.fixed.extend(
+            self.rotors
+                .iter()
+                .zip(&loads.speeds_rad_s)
+                .map(|(rotor, &speed)| {
+                    let thrust = rotor.static_thrust_n(speed);
+                    let force = thrust * rotor.axis;
+                    FixedRotorWrench {
+                        force_n: force,
+                        torque_n_m: rotor.thrust_and_reaction_torque_n_m(speed, thrust, &force),
+                        gyroscopic_scale: rotor.gyroscopic_scale(speed),
+                    }
+                }),
+        );
+    }
+
+    /// [`Airframe::rotor_wrench`] at the speeds `loads` was filled with by this airframe:
+    /// bit for bit the same wrench. Without a state-dependent rotor effect each rotor's force,
+    /// the moment of its thrust and its reaction torque are the same at every stage of a
+    /// step, and only the gyroscopic torque (which follows the body rate) is computed here.
+    pub fn rotor_wrench_with_loads(
+        &self,
+        loads: &RotorLoads,
+        environment: &RotorEnvironment,
+    ) -> Wrench {
+        let mut total = Wrench::default();
+        if loads.fixed.len() != self.rotors.len() {
+            for (rotor, &speed) in self.rotors.iter().zip(&loads.speeds_rad_s) {
+                total += self.one_rotor_wrench(rotor, speed, environment);
             }
-            if effects.ground_effect.enabled {
-                let rotor_height =
-                    environment.height_m + environment.world_up_in_body.dot(&rotor.position_m);
-                let radius = 0.5 * rotor.diameter_m;
-                // Cheeseman-Bennett, limited at h = R/2 where it would otherwise diverge; only
-                // for rotors that blow towards the floor.
-                let facing_floor = rotor.axis.dot(&environment.world_up_in_body);
-                if facing_floor > 0.0 {
-                    let height = rotor_height.max(0.5 * radius);
-                    let ratio = radius / (4.0 * height);
-                    thrust /=
-                        1.0 - effects.ground_effect.coefficient * facing_floor * ratio * ratio;
-                }
-            }
-            let mut force = thrust * rotor.axis;
-            if effects.rotor_drag.enabled {
-                let in_plane = hub_airspeed - axial_airspeed * rotor.axis;
-                force -= effects.rotor_drag.coefficient_kg * speed * in_plane;
-            }
-            let spin = rotor.spin.sign();
-            // The reaction torque scales with the thrust changes in the same way (the effects
-            // above act on the blade's inflow, which changes lift and drag together).
-            let torque_ratio =
-                thrust / (rotor.thrust_coefficient_n_s2 * speed * speed).max(f64::MIN_POSITIVE);
-            let reaction = if speed > 0.0 {
-                -spin
-                    * rotor.drag_torque_coefficient_n_m_s2
-                    * speed
-                    * speed
-                    * torque_ratio
-                    * rotor.axis
-            } else {
-                Vector3::zeros()
-            };
-            let gyroscopic = -spin * rotor.rotor_inertia_kg_m2 * speed * omega.cross(&rotor.axis);
+            return total;
+        }
+        let omega = environment.angular_velocity_body_rad_s;
+        for (rotor, fixed) in self.rotors.iter().zip(&loads.fixed) {
             total += Wrench {
-                force_n: force,
-                torque_n_m: rotor.position_m.cross(&force) + reaction + gyroscopic,
+                force_n: fixed.force_n,
+                torque_n_m: fixed.torque_n_m + fixed.gyroscopic_scale * omega.cross(&rotor.axis),
             };
         }
         total

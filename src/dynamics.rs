@@ -21,7 +21,7 @@
 //! there (perfectly inelastic: no bounce), levels out keeping its heading, and never reports
 //! `z < 0`.
 
-use crate::airframe::{Airframe, RotorEnvironment, Wrench};
+use crate::airframe::{Airframe, RotorEnvironment, RotorLoads, Wrench};
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 
 /// Default largest internal integration step (s). At 1 kHz the RK4 truncation error of the
@@ -142,6 +142,9 @@ pub struct Multirotor {
     /// Resting on the floor (the contact constraint is active).
     pub on_ground: bool,
     pub time_s: f64,
+    /// Scratch for the rotor terms of the held speeds of one step (refilled by every step,
+    /// so a change to `airframe` between steps is always seen).
+    loads: RotorLoads,
 }
 
 impl Multirotor {
@@ -152,6 +155,7 @@ impl Multirotor {
             state,
             on_ground: false,
             time_s: 0.0,
+            loads: RotorLoads::default(),
         };
         if vehicle.state.position_m.z <= 0.0 {
             vehicle.touch_down();
@@ -161,19 +165,24 @@ impl Multirotor {
 
     /// Right-hand side of the equations of motion at a state (free flight).
     pub fn evaluate(&self, state: &RigidBodyState, inputs: &PlantInputs) -> Evaluation {
-        self.evaluate_rotated(state, &state.attitude.to_rotation_matrix(), inputs)
+        self.evaluate_rotated(state, &state.attitude.to_rotation_matrix(), inputs, |e| {
+            self.airframe.rotor_wrench(&inputs.rotor_speeds_rad_s, e)
+        })
     }
 
-    /// [`Multirotor::evaluate`] with the body-to-world rotation matrix of `state.attitude`.
+    /// [`Multirotor::evaluate`] with the body-to-world rotation matrix of `state.attitude`,
+    /// the rotors' wrench from `rotor_wrench` (the airframe's, at the inputs' speeds).
     /// One matrix per evaluation instead of a quaternion rotation for each of the wind,
     /// the floor's normal, gravity and the position rate: the matrix costs about one
     /// quaternion rotation, each product half of one, and the normal and gravity in the body
     /// are the matrix's last row (`R^T z`) without arithmetic.
+    #[inline]
     fn evaluate_rotated(
         &self,
         state: &RigidBodyState,
         rotation: &Rotation3<f64>,
         inputs: &PlantInputs,
+        rotor_wrench: impl FnOnce(&RotorEnvironment) -> Wrench,
     ) -> Evaluation {
         let airframe = &self.airframe;
         let body_to_world = rotation.matrix();
@@ -189,7 +198,7 @@ impl Multirotor {
             height_m: state.position_m.z,
             world_up_in_body,
         };
-        let mut wrench = airframe.rotor_wrench(&inputs.rotor_speeds_rad_s, &environment);
+        let mut wrench = rotor_wrench(&environment);
         wrench += airframe.body_wrench(&airspeed_body);
         let gravity_body = world_up_in_body * -airframe.gravity_m_s2;
         let omega = state.angular_velocity_body_rad_s;
@@ -207,12 +216,30 @@ impl Multirotor {
         }
     }
 
-    fn derivative(&self, state: &RigidBodyState, inputs: &PlantInputs) -> [f64; 13] {
+    /// The right-hand side at `state` with the rotor terms `loads` of the held speeds.
+    fn evaluate_loaded(
+        &self,
+        state: &RigidBodyState,
+        rotation: &Rotation3<f64>,
+        inputs: &PlantInputs,
+        loads: &RotorLoads,
+    ) -> Evaluation {
+        self.evaluate_rotated(state, rotation, inputs, |e| {
+            self.airframe.rotor_wrench_with_loads(loads, e)
+        })
+    }
+
+    fn derivative(
+        &self,
+        state: &RigidBodyState,
+        inputs: &PlantInputs,
+        loads: &RotorLoads,
+    ) -> [f64; 13] {
         let rotation = state.attitude.to_rotation_matrix();
         Self::rates(
             state,
             &rotation,
-            &self.evaluate_rotated(state, &rotation, inputs),
+            &self.evaluate_loaded(state, &rotation, inputs, loads),
         )
     }
 
@@ -271,10 +298,19 @@ impl Multirotor {
 
     /// One classical RK4 step of `h` seconds, with the floor constraint.
     pub fn rk4_step(&mut self, inputs: &PlantInputs, h: f64) {
+        let mut loads = std::mem::take(&mut self.loads);
+        self.airframe
+            .rotor_loads_into(&inputs.rotor_speeds_rad_s, &mut loads);
+        self.rk4_step_loaded(inputs, &loads, h);
+        self.loads = loads;
+    }
+
+    /// [`Multirotor::rk4_step`] with the rotor terms `loads` of `inputs`' speeds.
+    fn rk4_step_loaded(&mut self, inputs: &PlantInputs, loads: &RotorLoads, h: f64) {
         // The right-hand side at the present state: the lift-off test on the floor and the
         // first stage both need it (one evaluation, not two).
         let rotation = self.state.attitude.to_rotation_matrix();
-        let first = self.evaluate_rotated(&self.state, &rotation, inputs);
+        let first = self.evaluate_loaded(&self.state, &rotation, inputs, loads);
         if self.on_ground {
             if !self.lifts_off(&rotation, &first) {
                 self.time_s += h;
@@ -291,9 +327,9 @@ impl Multirotor {
             RigidBodyState::from_array(&y)
         };
         let k1 = Self::rates(&self.state, &rotation, &first);
-        let k2 = self.derivative(&stage(&k1, h / 2.0), inputs);
-        let k3 = self.derivative(&stage(&k2, h / 2.0), inputs);
-        let k4 = self.derivative(&stage(&k3, h), inputs);
+        let k2 = self.derivative(&stage(&k1, h / 2.0), inputs, loads);
+        let k3 = self.derivative(&stage(&k2, h / 2.0), inputs, loads);
+        let k4 = self.derivative(&stage(&k3, h), inputs, loads);
         let mut y = y0;
         for i in 0..13 {
             y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
@@ -308,22 +344,58 @@ impl Multirotor {
     /// Advances by `duration` with equal RK4 sub-steps no longer than `max_step` that end
     /// exactly at `time + duration`.
     pub fn advance(&mut self, inputs: &PlantInputs, duration: f64, max_step: f64) {
+        let loads = self.advance_loads(inputs, duration, max_step);
+        self.loads = loads;
+    }
+
+    /// [`Multirotor::advance`], then [`Multirotor::evaluate_now`] at the state it reaches:
+    /// the same numbers, with the rotor terms of the held speeds computed once for both.
+    pub fn advance_and_evaluate(
+        &mut self,
+        inputs: &PlantInputs,
+        duration: f64,
+        max_step: f64,
+    ) -> Evaluation {
+        let loads = self.advance_loads(inputs, duration, max_step);
+        let evaluation =
+            self.evaluate_now_with(inputs, |e| self.airframe.rotor_wrench_with_loads(&loads, e));
+        self.loads = loads;
+        evaluation
+    }
+
+    /// The sub-steps of [`Multirotor::advance`]; returns the scratch with the loads of
+    /// `inputs` for the caller to put back.
+    fn advance_loads(&mut self, inputs: &PlantInputs, duration: f64, max_step: f64) -> RotorLoads {
+        let mut loads = std::mem::take(&mut self.loads);
+        self.airframe
+            .rotor_loads_into(&inputs.rotor_speeds_rad_s, &mut loads);
         let substeps = substep_count(duration, max_step);
         let h = duration / substeps as f64;
         let start = self.time_s;
         for k in 0..substeps {
-            self.rk4_step(inputs, h);
+            self.rk4_step_loaded(inputs, &loads, h);
             // Land exactly on the end time, whatever the rounding of the sum of sub-steps.
             if k + 1 == substeps {
                 self.time_s = start + duration;
             }
         }
+        loads
     }
 
     /// Evaluation at the present state, with the floor's contact force when resting on it.
     pub fn evaluate_now(&self, inputs: &PlantInputs) -> Evaluation {
+        self.evaluate_now_with(inputs, |e| {
+            self.airframe.rotor_wrench(&inputs.rotor_speeds_rad_s, e)
+        })
+    }
+
+    fn evaluate_now_with(
+        &self,
+        inputs: &PlantInputs,
+        rotor_wrench: impl FnOnce(&RotorEnvironment) -> Wrench,
+    ) -> Evaluation {
         let rotation = self.state.attitude.to_rotation_matrix();
-        let mut evaluation = self.evaluate_rotated(&self.state, &rotation, inputs);
+        let mut evaluation = self.evaluate_rotated(&self.state, &rotation, inputs, rotor_wrench);
         if self.on_ground && !self.lifts_off(&rotation, &evaluation) {
             // At rest: the floor balances everything; an accelerometer reads -g in the body.
             evaluation.velocity_rate_body_m_s2 = Vector3::zeros();

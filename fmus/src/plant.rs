@@ -14,7 +14,9 @@ use fmi_export::{
     BoolRef, FmuModel, InstantiateContext, IntRef, Logger, ModelInfo, RealRef, StateReader,
     StateWriter, StepOutcome, StrRef, Values, Variable,
 };
-use multirotor::dynamics::{Multirotor, PlantInputs, RigidBodyState, DEFAULT_MAX_STEP_S};
+use multirotor::dynamics::{
+    Evaluation, Multirotor, PlantInputs, RigidBodyState, DEFAULT_MAX_STEP_S,
+};
 use multirotor::{imu, Preset};
 use nalgebra::{UnitQuaternion, Vector3};
 use std::marker::PhantomData;
@@ -368,7 +370,9 @@ impl<A: AirframeChoice> Plant<A> {
         );
     }
 
-    fn write_outputs(&self, values: &mut Values) {
+    /// Writes the outputs at the present state from `evaluation`, its right-hand side there
+    /// (from [`Multirotor::evaluate_now`] or [`Multirotor::advance_and_evaluate`]).
+    fn write_outputs(&self, values: &mut Values, evaluation: &Evaluation) {
         let Some(vehicle) = &self.vehicle else { return };
         let state = &vehicle.state;
         let (phi, theta, psi) = state.euler_angles();
@@ -399,7 +403,6 @@ impl<A: AirframeChoice> Plant<A> {
         for (handle, value) in self.state_outputs.iter().zip(numbers) {
             values.set_real(*handle, value);
         }
-        let evaluation = vehicle.evaluate_now(&self.inputs);
         let reading = imu::read(
             &vehicle.airframe.effects.imu_bias,
             self.imu_sample,
@@ -533,14 +536,15 @@ impl<A: AirframeChoice> FmuModel for Plant<A> {
         self.vehicle = Some(Multirotor::new(vehicle.airframe, state));
         self.preset_toml = preset.to_toml_string();
         self.imu_sample = 0;
-        self.read_inputs(values, log);
-        self.write_outputs(values);
-        Ok(())
+        self.evaluate_outputs(values, log)
     }
 
     fn evaluate_outputs(&mut self, values: &mut Values, log: &Logger) -> Result<(), String> {
         self.read_inputs(values, log);
-        self.write_outputs(values);
+        if let Some(vehicle) = &self.vehicle {
+            let evaluation = vehicle.evaluate_now(&self.inputs);
+            self.write_outputs(values, &evaluation);
+        }
         Ok(())
     }
 
@@ -555,7 +559,8 @@ impl<A: AirframeChoice> FmuModel for Plant<A> {
         }
         let before = (vehicle.state, vehicle.on_ground, vehicle.time_s);
         let was_on_ground = vehicle.on_ground;
-        vehicle.advance(&self.inputs, h, max_step);
+        // The outputs need the right-hand side at the new state with the same held inputs.
+        let evaluation = vehicle.advance_and_evaluate(&self.inputs, h, max_step);
         if !vehicle.state.is_finite() {
             (vehicle.state, vehicle.on_ground, vehicle.time_s) = before;
             return StepOutcome::Discard(format!(
@@ -574,7 +579,7 @@ impl<A: AirframeChoice> FmuModel for Plant<A> {
             );
         }
         self.imu_sample += 1;
-        self.write_outputs(values);
+        self.write_outputs(values, &evaluation);
         StepOutcome::Ok
     }
 
