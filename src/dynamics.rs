@@ -422,7 +422,9 @@ impl Multirotor {
 
 /// Number of equal sub-steps of at most `max_step` that cover `duration` (at least 1).
 pub fn substep_count(duration: f64, max_step: f64) -> usize {
-    if duration <= 0.0 || max_step <= 0.0 {
+    // One step when it fits: the formula below gives 1 there too, without the library call
+    // of `ceil` (not an instruction on the baseline x86-64 target) in every doStep.
+    if duration <= 0.0 || max_step <= 0.0 || duration <= max_step {
         return 1;
     }
     // The small tolerance keeps 0.001 / 0.001 from becoming 2 through rounding.

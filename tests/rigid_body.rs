@@ -394,3 +394,25 @@ fn advance_and_evaluate_is_advance_then_evaluate_now() {
     }
     assert!((unchanged.state.position_m - one.state.position_m).norm() > 1e-6);
 }
+
+#[test]
+fn substeps_cover_the_step_without_rounding_into_an_extra_one() {
+    use multirotor::dynamics::substep_count;
+    for (duration, max_step, expected) in [
+        (1e-3, 1e-3, 1),
+        (0.5e-3, 1e-3, 1),
+        (1e-3 * (1.0 + 1e-13), 1e-3, 1),
+        (2e-3, 1e-3, 2),
+        (2.0001e-3, 1e-3, 3),
+        (0.01, 0.001, 10),
+        (0.3, 0.1, 3),
+        (0.0, 1e-3, 1),
+        (1e-3, 0.0, 1),
+    ] {
+        assert_eq!(
+            substep_count(duration, max_step),
+            expected,
+            "substep_count({duration}, {max_step})"
+        );
+    }
+}
