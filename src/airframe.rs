@@ -190,7 +190,7 @@ impl std::ops::AddAssign for Wrench {
 /// the rotors four times (five with the outputs) at the same held speeds; this is the part
 /// of that work that does not change between the evaluations.
 #[derive(Debug, Clone, Default)]
-pub struct RotorLoads {
+pub(crate) struct RotorLoads {
     /// Rotor speeds clamped to `[0, max_speed_rad_s]`, in rotor order (rad/s).
     speeds_rad_s: Vec<f64>,
     /// Per rotor; empty when a state-dependent rotor effect is enabled.
@@ -418,7 +418,7 @@ impl Airframe {
 
     /// Fills `loads` with what the rotors' wrench takes from the rotor speeds alone, for
     /// [`Airframe::rotor_wrench_with_loads`] at every stage of a step whose speeds are held.
-    pub fn rotor_loads_into(&self, rotor_speeds_rad_s: &[f64], loads: &mut RotorLoads) {
+    pub(crate) fn rotor_loads_into(&self, rotor_speeds_rad_s: &[f64], loads: &mut RotorLoads) {
         loads.speeds_rad_s.clear();
         loads.fixed.clear();
         loads.speeds_rad_s.extend(
@@ -450,7 +450,7 @@ impl Airframe {
     /// bit for bit the same wrench. Without a state-dependent rotor effect each rotor's force,
     /// the moment of its thrust and its reaction torque are the same at every stage of a
     /// step, and only the gyroscopic torque (which follows the body rate) is computed here.
-    pub fn rotor_wrench_with_loads(
+    pub(crate) fn rotor_wrench_with_loads(
         &self,
         loads: &RotorLoads,
         environment: &RotorEnvironment,
@@ -504,5 +504,89 @@ impl Airframe {
                     * r.axis.z.max(0.0)
             })
             .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small deterministic generator for the equality checks below (uniform in [-1, 1)).
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        }
+        fn vector(&mut self, scale: f64) -> Vector3<f64> {
+            Vector3::new(self.next(), self.next(), self.next()) * scale
+        }
+    }
+
+    fn same_bits(a: &Vector3<f64>, b: &Vector3<f64>) -> bool {
+        a.iter()
+            .zip(b.iter())
+            .all(|(x, y)| x.to_bits() == y.to_bits())
+    }
+
+    /// The step's precomputed rotor terms are an optimisation only: with every combination of
+    /// rotor effects, and speeds that are negative, zero, tiny, ordinary or above the limit, the
+    /// wrench from them is the one `rotor_wrench` computes, to the last bit.
+    #[test]
+    fn rotor_terms_held_over_a_step_give_the_rotor_wrench_bit_for_bit() {
+        let mut random = Lcg(7);
+        let mut checked = 0;
+        for preset in ["syma-x5c", "six-motor", "crazyflie21-brushed"] {
+            let base = crate::Preset::shipped(preset)
+                .unwrap()
+                .build()
+                .unwrap()
+                .airframe;
+            let max = base.rotors[0].max_speed_rad_s;
+            for effect_mask in 0..16u32 {
+                let mut airframe = base.clone();
+                let e = &mut airframe.effects;
+                e.advance_ratio.enabled = effect_mask & 1 != 0;
+                e.advance_ratio.ct_ratio_linear = -0.05;
+                e.advance_ratio.ct_ratio_quadratic = -0.9;
+                e.induced_inflow.enabled = effect_mask & 2 != 0;
+                e.induced_inflow.coefficient_kg = 1e-5;
+                e.ground_effect.enabled = effect_mask & 4 != 0;
+                e.rotor_drag.enabled = effect_mask & 8 != 0;
+                e.rotor_drag.coefficient_kg = 2e-6;
+                let mut loads = RotorLoads::default();
+                for trial in 0..50 {
+                    let speeds: Vec<f64> = (0..airframe.rotor_count())
+                        .map(|i| match (trial + i) % 7 {
+                            0 => -10.0,
+                            1 => 0.0,
+                            2 => 1e-200,
+                            3 => 1.2 * max,
+                            _ => max * (0.5 + 0.5 * random.next()),
+                        })
+                        .collect();
+                    let environment = RotorEnvironment {
+                        airspeed_body_m_s: random.vector(8.0),
+                        angular_velocity_body_rad_s: random.vector(5.0),
+                        height_m: 0.05 + random.next().abs(),
+                        world_up_in_body: random.vector(1.0).normalize(),
+                    };
+                    airframe.rotor_loads_into(&speeds, &mut loads);
+                    let direct = airframe.rotor_wrench(&speeds, &environment);
+                    let held = airframe.rotor_wrench_with_loads(&loads, &environment);
+                    assert!(
+                        same_bits(&direct.force_n, &held.force_n)
+                            && same_bits(&direct.torque_n_m, &held.torque_n_m),
+                        "{} effects {effect_mask:04b} speeds {speeds:?}: {direct:?} != {held:?}",
+                        airframe.name
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert_eq!(checked, 3 * 16 * 50);
     }
 }
