@@ -181,6 +181,52 @@ pub(crate) enum SetPhase {
     Step,
 }
 
+impl SetPhase {
+    const ALL: [SetPhase; 3] = [
+        SetPhase::Instantiated,
+        SetPhase::Initialization,
+        SetPhase::Step,
+    ];
+
+    /// This phase's bit in [`SetCheck::phases`].
+    #[inline]
+    pub(crate) fn bit(self) -> u8 {
+        1 << (self as u8)
+    }
+}
+
+/// The per-value checks of fmi2SetXXX for one variable, decided once when the definition
+/// is built: fmi2SetReal is called every communication step, and working out settability
+/// from causality/variability/initial and unwrapping min/max per value cost ~100
+/// instructions each. With these a value that passes costs a mask test and two compares;
+/// one that does not goes to the full checks, which name the variable and build the
+/// message (`Instance::set_generic`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct SetCheck {
+    /// [`SetPhase::bit`] of every phase in which [`ResolvedVariable::settable`] holds.
+    pub(crate) phases: u8,
+    /// Accepted without a word: `lo <= x && x <= hi`. An absent min/max is -/+`f64::MAX`
+    /// rather than an infinity, so the same two compares also refuse NaN and +-inf
+    /// (fmi2SetReal's finiteness check); every finite value, and every i32, still passes
+    /// an absent bound, as before. min/max themselves are finite (checked at build).
+    pub(crate) lo: f64,
+    pub(crate) hi: f64,
+}
+
+impl SetCheck {
+    fn of(r: &ResolvedVariable) -> Self {
+        let phases = SetPhase::ALL
+            .iter()
+            .filter(|&&p| r.settable(p))
+            .fold(0, |m, p| m | p.bit());
+        SetCheck {
+            phases,
+            lo: r.var.min.unwrap_or(-f64::MAX),
+            hi: r.var.max.unwrap_or(f64::MAX),
+        }
+    }
+}
+
 /// A unit used by the model, with the display units referring to it.
 #[derive(Clone, Debug)]
 pub struct UnitDef {
@@ -204,6 +250,8 @@ pub struct ModelDefinition {
     pub units: Vec<UnitDef>,
     /// Value reference of the Real independent variable, if declared.
     pub independent_vr: Option<u32>,
+    /// For each base type: vr -> the precomputed fmi2SetXXX checks of that variable.
+    pub(crate) set_checks: [Vec<SetCheck>; 4],
 }
 
 pub(crate) fn type_slot(t: VarType) -> usize {
@@ -511,6 +559,9 @@ pub fn build_definition(info: ModelInfo, vars: Vec<Variable>) -> Result<ModelDef
         resolved[i].dependency_indices = Some(idx);
     }
 
+    let set_checks = by_type
+        .each_ref()
+        .map(|ps| ps.iter().map(|&p| SetCheck::of(&resolved[p])).collect());
     let mut def = ModelDefinition {
         info,
         guid: String::new(),
@@ -520,6 +571,7 @@ pub fn build_definition(info: ModelInfo, vars: Vec<Variable>) -> Result<ModelDef
         log_categories,
         units,
         independent_vr,
+        set_checks,
     };
     def.guid = guid_string(fnv1a_128(def.interface_fingerprint().as_bytes()));
     Ok(def)

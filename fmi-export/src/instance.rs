@@ -499,13 +499,16 @@ impl Instance {
     }
 
     /// Common checks of fmi2GetXXX; evaluates initial unknowns lazily in Initialization Mode.
+    #[inline]
     fn prepare_get(&mut self, func: &str, t: VarType, vrs: &[u32]) -> Result<(), Status> {
         self.check_state(func, mask::GET)?;
         let in_init = self.state == State::InitializationMode;
         // Outside Initialization Mode only the value references need checking: one pass
         // over the indices; the per-variable loop (which names the bad one) when it fails.
+        // A model with more than u32::MAX variables of a type only takes the loop below.
         let known = self.def.by_type[crate::description::type_slot(t)].len();
-        if in_init || !vrs.iter().all(|&vr| (vr as usize) < known) {
+        let known = u32::try_from(known).unwrap_or(u32::MAX);
+        if in_init || any_at_least(vrs, known) {
             for &vr in vrs {
                 let p = self.var_for(func, t, vr)?;
                 if in_init && !self.def.variables[p].gettable_in_init() {
@@ -715,9 +718,7 @@ impl Instance {
         if let Err(s) = self.prepare_get(F, VarType::Real, vrs) {
             return s;
         }
-        for (o, &vr) in out.iter_mut().zip(vrs) {
-            *o = self.values.reals[vr as usize];
-        }
+        copy_from(&self.values.reals, vrs, out);
         if self.logger.calls_enabled() {
             self.log_call(format_args!("{F}(vr={vrs:?}) -> {:?}", &out[..vrs.len()]));
         }
@@ -732,9 +733,7 @@ impl Instance {
         if let Err(s) = self.prepare_get(F, VarType::Integer, vrs) {
             return s;
         }
-        for (o, &vr) in out.iter_mut().zip(vrs) {
-            *o = self.values.ints[vr as usize];
-        }
+        copy_from(&self.values.ints, vrs, out);
         Status::Ok
     }
 
@@ -746,9 +745,7 @@ impl Instance {
         if let Err(s) = self.prepare_get(F, VarType::Boolean, vrs) {
             return s;
         }
-        for (o, &vr) in out.iter_mut().zip(vrs) {
-            *o = self.values.bools[vr as usize];
-        }
+        copy_from(&self.values.bools, vrs, out);
         Status::Ok
     }
 
@@ -784,14 +781,20 @@ impl Instance {
     }
 
     /// Validates all (vr, value) pairs, then applies them (all or nothing).
-    fn set_generic<T: Copy + Display>(
+    ///
+    /// `check` is the full test of a value, with its messages. A quick pass over the
+    /// precomputed [`crate::description::SetCheck`]s (and [`SetValue::in_bounds`]) decides
+    /// whether every pair is accepted without a word (the usual case); only if not does
+    /// the per-pair loop run, which refuses or warns exactly as it always did, in pair
+    /// order. `apply` stores all values.
+    fn set_generic<T: SetValue>(
         &mut self,
         func: &str,
         t: VarType,
         vrs: &[u32],
         vals: &[T],
         check: impl Fn(&ResolvedVariable, T) -> Result<Option<String>, String>,
-        apply: impl Fn(&mut Values, u32, T),
+        apply: impl FnOnce(&mut Values, &[u32], &[T]),
     ) -> Status {
         if vals.len() < vrs.len() {
             return self.fail(func, "value array shorter than vr array");
@@ -799,27 +802,31 @@ impl Instance {
         if let Err(s) = self.check_state(func, mask::SET) {
             return s;
         }
-        let mut warning = false;
-        for (&vr, &x) in vrs.iter().zip(vals) {
-            let p = match self.var_for(func, t, vr) {
-                Ok(p) => p,
+        let vals = &vals[..vrs.len()];
+        let slot = crate::description::type_slot(t);
+        let phase = self.set_phase().bit();
+        let checks = &self.def.set_checks[slot];
+        let clean = vrs
+            .iter()
+            .zip(vals)
+            .all(|(&vr, &x)| match checks.get(vr as usize) {
+                Some(c) => c.phases & phase != 0 && x.in_bounds(c.lo, c.hi),
+                None => false,
+            });
+        let warning = if clean {
+            false
+        } else {
+            match self.check_pairs(func, t, vrs, vals, check) {
+                Ok(w) => w,
                 Err(s) => return s,
-            };
-            if let Err(s) = self.check_settable(func, p) {
-                return s;
             }
-            match check(&self.def.variables[p], x) {
-                Ok(None) => {}
-                Ok(Some(w)) => {
-                    warning = true;
-                    self.logger.warning(format_args!("{func}: {w}"));
-                }
-                Err(e) => return self.fail(func, e),
-            }
-        }
-        for (&vr, &x) in vrs.iter().zip(vals) {
-            apply(&mut self.values, vr, x);
-            self.values.mark_host_set(t, vr);
+        };
+        apply(&mut self.values, vrs, vals);
+        // A slice in registers, not `self.values.host_set[slot]` again per value (the
+        // stores could alias the Vec's own fields, so those were reloaded every time).
+        let host_set = &mut self.values.host_set[slot][..];
+        for &vr in vrs {
+            host_set[vr as usize] = true;
         }
         if self.state == State::InitializationMode {
             self.init_dirty = true;
@@ -828,7 +835,7 @@ impl Instance {
             self.outputs_dirty = true;
         }
         if self.logger.calls_enabled() {
-            let list: Vec<String> = vals[..vrs.len()].iter().map(|v| v.to_string()).collect();
+            let list: Vec<String> = vals.iter().map(|v| v.to_string()).collect();
             self.log_call(format_args!(
                 "{func}(vr={vrs:?}, value=[{}])",
                 list.join(", ")
@@ -839,6 +846,36 @@ impl Instance {
         } else {
             Status::Ok
         }
+    }
+
+    /// The full per-pair checks of [`Self::set_generic`], for a call the quick pass did not
+    /// accept: the first unknown value reference, variable not settable now, or refused
+    /// value fails the call with its message; values accepted with a warning log it.
+    /// Ok(whether a warning was logged).
+    #[cold]
+    #[inline(never)]
+    fn check_pairs<T: Copy>(
+        &mut self,
+        func: &str,
+        t: VarType,
+        vrs: &[u32],
+        vals: &[T],
+        check: impl Fn(&ResolvedVariable, T) -> Result<Option<String>, String>,
+    ) -> Result<bool, Status> {
+        let mut warning = false;
+        for (&vr, &x) in vrs.iter().zip(vals) {
+            let p = self.var_for(func, t, vr)?;
+            self.check_settable(func, p)?;
+            match check(&self.def.variables[p], x) {
+                Ok(None) => {}
+                Ok(Some(w)) => {
+                    warning = true;
+                    self.logger.warning(format_args!("{func}: {w}"));
+                }
+                Err(e) => return Err(self.fail(func, e)),
+            }
+        }
+        Ok(warning)
     }
 
     /// fmi2SetReal. Refuses NaN/inf, variables not settable in the current state, and
@@ -858,7 +895,7 @@ impl Instance {
                 }
                 range_check(r, x)
             },
-            |v, vr, x| v.reals[vr as usize] = x,
+            |v, vrs, xs| copy_to(&mut v.reals, vrs, xs),
         )
     }
 
@@ -869,7 +906,7 @@ impl Instance {
             vrs,
             vals,
             |r, x| range_check(r, x as f64),
-            |v, vr, x| v.ints[vr as usize] = x,
+            |v, vrs, xs| copy_to(&mut v.ints, vrs, xs),
         )
     }
 
@@ -880,7 +917,7 @@ impl Instance {
             vrs,
             vals,
             |_, _| Ok(None),
-            |v, vr, x| v.bools[vr as usize] = x,
+            |v, vrs, xs| copy_to(&mut v.bools, vrs, xs),
         )
     }
 
@@ -894,7 +931,11 @@ impl Instance {
             vrs,
             &idx,
             |_, _| Ok(None),
-            |v, vr, i| v.strings[vr as usize] = owned[i].clone(),
+            |v, vrs, idx| {
+                for (&vr, &i) in vrs.iter().zip(idx) {
+                    v.strings[vr as usize] = owned[i].clone();
+                }
+            },
         )
     }
 
@@ -1190,6 +1231,81 @@ fn range_check(r: &ResolvedVariable, x: f64) -> Result<Option<String>, String> {
         Err(msg)
     } else {
         Ok(Some(format!("{msg} (accepted)")))
+    }
+}
+
+/// A value fmi2SetXXX stores, with the quick form of its test against a variable's
+/// [`crate::description::SetCheck`] bounds: true when the full check passes without a
+/// warning (false sends the call through the full checks).
+trait SetValue: Copy + Display {
+    fn in_bounds(self, lo: f64, hi: f64) -> bool;
+}
+
+impl SetValue for f64 {
+    /// The bounds are finite, so NaN and +-inf fail too (refused as not finite).
+    #[inline]
+    fn in_bounds(self, lo: f64, hi: f64) -> bool {
+        lo <= self && self <= hi
+    }
+}
+
+impl SetValue for i32 {
+    #[inline]
+    fn in_bounds(self, lo: f64, hi: f64) -> bool {
+        lo <= f64::from(self) && f64::from(self) <= hi
+    }
+}
+
+impl SetValue for bool {
+    /// Booleans have no range.
+    #[inline]
+    fn in_bounds(self, _: f64, _: f64) -> bool {
+        true
+    }
+}
+
+impl SetValue for usize {
+    /// fmi2SetString passes indices into its own strings, which have no range.
+    #[inline]
+    fn in_bounds(self, _: f64, _: f64) -> bool {
+        true
+    }
+}
+
+/// Whether any of `vrs` is `>= known`, i.e. not a value reference of the model (the test
+/// fmi2GetReal makes on every call). Without an early exit and in u32 the compares are
+/// vectorized; from 8 value references on, whole blocks of 8 and then the last 8 (which
+/// overlap blocks already tested, harmless for "any") leave no value-by-value tail.
+#[inline]
+fn any_at_least(vrs: &[u32], known: u32) -> bool {
+    let over = |c: &[u32]| c.iter().fold(false, |u, &vr| u | (vr >= known));
+    let n = vrs.len();
+    if n < 8 {
+        return over(vrs);
+    }
+    vrs.chunks_exact(8).fold(false, |u, c| u | over(c)) | over(&vrs[n - 8..])
+}
+
+/// `out[i] = from[vrs[i]]` for value references [`Instance::prepare_get`] has checked
+/// (fmi2GetReal of all outputs runs every communication step). The index is clamped to
+/// the last element instead of bounds-checked: for a checked value reference the clamp
+/// changes nothing, and without a panic branch per value the loop is unrolled.
+#[inline]
+fn copy_from<T: Copy>(from: &[T], vrs: &[u32], out: &mut [T]) {
+    debug_assert!(vrs.iter().all(|&vr| (vr as usize) < from.len()));
+    let Some(last) = from.len().checked_sub(1) else {
+        return;
+    };
+    for (o, &vr) in out.iter_mut().zip(vrs) {
+        *o = from[(vr as usize).min(last)];
+    }
+}
+
+/// `to[vr] = x` for each pair: fmi2SetXXX's stores, through one slice.
+#[inline]
+fn copy_to<T: Copy>(to: &mut [T], vrs: &[u32], xs: &[T]) {
+    for (&vr, &x) in vrs.iter().zip(xs) {
+        to[vr as usize] = x;
     }
 }
 

@@ -150,10 +150,6 @@ impl Values {
         self.host_set[3][h.0 as usize]
     }
 
-    pub(crate) fn mark_host_set(&mut self, t: VarType, vr: u32) {
-        self.host_set[crate::description::type_slot(t)][vr as usize] = true;
-    }
-
     pub fn reals(&self) -> &[f64] {
         &self.reals
     }
