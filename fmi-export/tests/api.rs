@@ -359,6 +359,36 @@ fn allowed_sets_and_warnings() {
     assert_eq!(j.values().reals()[gain as usize], 1.0);
 }
 
+/// fmi2SetReal decides per call whether every pair passes a quick test, and otherwise runs
+/// the full checks pair by pair: a warning for an early pair is still logged before a later
+/// pair fails the call, nothing is applied then, and a call with only warnings applies all.
+#[test]
+fn set_checks_every_pair_in_order_and_applies_all_or_nothing() {
+    let count = |log: &Log, s: Status| log.lock().unwrap().iter().filter(|x| x.0 == s).count();
+    let (mut i, log) = initialized(None);
+    let (f, gain, x) = (vr(&i, "F"), vr(&i, "gain"), vr(&i, "x"));
+    assert_eq!(i.set_real(&[gain, f, x], &[2.0, 2e6, 1.0]), Status::Error);
+    assert_eq!(count(&log, Status::Warning), 1);
+    assert!(last_error(&log).contains("variable \"x\""));
+    assert_eq!(i.values().reals()[gain as usize], 1.0);
+    assert_eq!(i.values().reals()[f as usize], 0.0);
+
+    let (mut j, log) = initialized(None);
+    assert_eq!(j.set_real(&[gain, f], &[2.0, -2e6]), Status::Warning);
+    assert_eq!(count(&log, Status::Warning), 1);
+    assert_eq!(j.values().reals()[gain as usize], 2.0);
+    assert_eq!(j.values().reals()[f as usize], -2e6);
+    // The bounds of the quick test are the declared ones: F's max itself passes quietly.
+    assert_eq!(j.set_real(&[f, gain], &[1e6, 3.0]), Status::Ok);
+    assert_eq!(count(&log, Status::Warning), 1);
+    assert_eq!(j.values().reals()[f as usize], 1e6);
+    // No declared max: any finite value passes, +inf does not.
+    assert_eq!(j.set_real(&[gain], &[f64::MAX]), Status::Ok);
+    assert_eq!(j.set_real(&[gain], &[f64::INFINITY]), Status::Error);
+    assert!(last_error(&log).contains("value inf is not finite"));
+    assert_eq!(j.values().reals()[gain as usize], f64::MAX);
+}
+
 #[test]
 fn overdamped_parameters_are_rejected_at_exit_init() {
     let (mut i, log) = new_instance(false);
