@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="SixMotorController" guid="{6fc16479-8a8b-44d0-72e4-48d0646d33db}" description="Flight controller for the SixMotor plant: the thesis&apos;s PD law (law = &quot;thesis&quot;) or the cascaded position controller (law = &quot;cascaded&quot;), allocation through the airframe&apos;s E_B pseudo-inverse; outputs motor voltages and rotor speed references" author="multirotor-fmu developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="fmi-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="SixMotorController" guid="{47355172-8f95-bf69-94a7-9d970a012e7c}" description="Flight controller for the SixMotor plant: the thesis&apos;s PD law (law = &quot;thesis&quot;) or the cascaded position controller (law = &quot;cascaded&quot;), allocation through the airframe&apos;s E_B pseudo-inverse; outputs motor voltages and rotor speed references" author="multirotor-fmu developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="fmi-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="SixMotorController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m/s">
@@ -68,79 +68,79 @@
     </ScalarVariable>
     <!-- Index 8 -->
     <ScalarVariable name="x" valueReference="5" description="Position x, world frame" causality="input" variability="continuous">
-      <Real unit="m" start="0"/>
+      <Real unit="m" min="-100000000" max="100000000" start="0"/>
     </ScalarVariable>
     <!-- Index 9 -->
     <ScalarVariable name="y" valueReference="6" description="Position y, world frame" causality="input" variability="continuous">
-      <Real unit="m" start="0"/>
+      <Real unit="m" min="-100000000" max="100000000" start="0"/>
     </ScalarVariable>
     <!-- Index 10 -->
     <ScalarVariable name="z" valueReference="7" description="Height above the floor, world frame (z up); never negative" causality="input" variability="continuous">
-      <Real unit="m" start="0"/>
+      <Real unit="m" min="-100000000" max="100000000" start="0"/>
     </ScalarVariable>
     <!-- Index 11 -->
     <ScalarVariable name="qw" valueReference="8" description="Attitude quaternion, scalar part (body to world)" causality="input" variability="continuous">
-      <Real unit="1" start="1"/>
+      <Real unit="1" min="-10" max="10" start="1"/>
     </ScalarVariable>
     <!-- Index 12 -->
     <ScalarVariable name="qx" valueReference="9" description="Attitude quaternion, x" causality="input" variability="continuous">
-      <Real unit="1" start="0"/>
+      <Real unit="1" min="-10" max="10" start="0"/>
     </ScalarVariable>
     <!-- Index 13 -->
     <ScalarVariable name="qy" valueReference="10" description="Attitude quaternion, y" causality="input" variability="continuous">
-      <Real unit="1" start="0"/>
+      <Real unit="1" min="-10" max="10" start="0"/>
     </ScalarVariable>
     <!-- Index 14 -->
     <ScalarVariable name="qz" valueReference="11" description="Attitude quaternion, z" causality="input" variability="continuous">
-      <Real unit="1" start="0"/>
+      <Real unit="1" min="-10" max="10" start="0"/>
     </ScalarVariable>
     <!-- Index 15 -->
     <ScalarVariable name="vx" valueReference="12" description="Velocity x, world frame" causality="input" variability="continuous">
-      <Real unit="m/s" start="0"/>
+      <Real unit="m/s" min="-10000" max="10000" start="0"/>
     </ScalarVariable>
     <!-- Index 16 -->
     <ScalarVariable name="vy" valueReference="13" description="Velocity y, world frame" causality="input" variability="continuous">
-      <Real unit="m/s" start="0"/>
+      <Real unit="m/s" min="-10000" max="10000" start="0"/>
     </ScalarVariable>
     <!-- Index 17 -->
     <ScalarVariable name="vz" valueReference="14" description="Velocity z, world frame" causality="input" variability="continuous">
-      <Real unit="m/s" start="0"/>
+      <Real unit="m/s" min="-10000" max="10000" start="0"/>
     </ScalarVariable>
     <!-- Index 18 -->
     <ScalarVariable name="p" valueReference="15" description="Angular rate about body x" causality="input" variability="continuous">
-      <Real unit="rad/s" start="0"/>
+      <Real unit="rad/s" min="-10000" max="10000" start="0"/>
     </ScalarVariable>
     <!-- Index 19 -->
     <ScalarVariable name="q" valueReference="16" description="Angular rate about body y" causality="input" variability="continuous">
-      <Real unit="rad/s" start="0"/>
+      <Real unit="rad/s" min="-10000" max="10000" start="0"/>
     </ScalarVariable>
     <!-- Index 20 -->
     <ScalarVariable name="r" valueReference="17" description="Angular rate about body z" causality="input" variability="continuous">
-      <Real unit="rad/s" start="0"/>
+      <Real unit="rad/s" min="-10000" max="10000" start="0"/>
     </ScalarVariable>
     <!-- Index 21 -->
     <ScalarVariable name="x_ref" valueReference="18" description="Position reference x, world (thesis six-motor law and cascaded)" causality="input" variability="continuous">
-      <Real unit="m" start="0"/>
+      <Real unit="m" min="-100000000" max="100000000" start="0"/>
     </ScalarVariable>
     <!-- Index 22 -->
     <ScalarVariable name="y_ref" valueReference="19" description="Position reference y, world (cascaded)" causality="input" variability="continuous">
-      <Real unit="m" start="0"/>
+      <Real unit="m" min="-100000000" max="100000000" start="0"/>
     </ScalarVariable>
     <!-- Index 23 -->
     <ScalarVariable name="z_ref" valueReference="20" description="Height reference (all laws)" causality="input" variability="continuous">
-      <Real unit="m" start="0"/>
+      <Real unit="m" min="-100000000" max="100000000" start="0"/>
     </ScalarVariable>
     <!-- Index 24 -->
     <ScalarVariable name="phi_ref" valueReference="21" description="Roll reference (thesis laws)" causality="input" variability="continuous">
-      <Real unit="rad" start="0"/>
+      <Real unit="rad" min="-1000000" max="1000000" start="0"/>
     </ScalarVariable>
     <!-- Index 25 -->
     <ScalarVariable name="theta_ref" valueReference="22" description="Pitch reference (thesis quadrotor law)" causality="input" variability="continuous">
-      <Real unit="rad" start="0"/>
+      <Real unit="rad" min="-1000000" max="1000000" start="0"/>
     </ScalarVariable>
     <!-- Index 26 -->
     <ScalarVariable name="psi_ref" valueReference="23" description="Yaw reference (all laws)" causality="input" variability="continuous">
-      <Real unit="rad" start="0"/>
+      <Real unit="rad" min="-1000000" max="1000000" start="0"/>
     </ScalarVariable>
     <!-- Index 27 -->
     <ScalarVariable name="supply_voltage" valueReference="24" description="Battery voltage: its low-pass filtered value limits the rotor speeds the allocation may ask for" causality="input" variability="continuous">

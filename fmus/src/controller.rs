@@ -76,6 +76,31 @@ const REFERENCE_INPUTS: [(&str, &str, &str); 6] = [
     ("psi_ref", "rad", "Yaw reference (all laws)"),
 ];
 
+/// The largest magnitude the laws accept in a measured-state or reference input of `unit`:
+/// far beyond any flight, so no real signal is refused, and small enough that no product or
+/// square in the laws overflows. Without it a finite but absurd input (the long fuzz run's
+/// vy = -f64::MAX) overflowed a rotation into inf - inf = NaN, which made a clamp bound NaN
+/// (a panic inside the FMU) or the integrators NaN.
+fn input_limit(unit: &str) -> f64 {
+    match unit {
+        // Positions: 10^5 km covers projected map coordinates (UTM northings ~ 10^7 m).
+        "m" => 1e8,
+        "m/s" | "rad/s" => 1e4,
+        // Angles may be unwrapped (yaw references that count turns).
+        "rad" => 1e6,
+        // Quaternion components: the laws normalise the quaternion.
+        "1" => 10.0,
+        other => unreachable!("controller input of unit {other:?} has no limit"),
+    }
+}
+
+/// `(name, unit, limit)` of every sampled input, in [`SAMPLE_INPUTS`] order.
+fn sample_input_limits() -> impl Iterator<Item = (&'static str, &'static str, f64)> {
+    state_inputs()
+        .chain(REFERENCE_INPUTS)
+        .map(|(name, unit, _)| (name, unit, input_limit(unit)))
+}
+
 /// Limits of the cascaded controller exposed as parameters: (name, unit, description,
 /// read, write).
 type GainField = (
@@ -212,6 +237,8 @@ pub struct ControllerModel<A: ControllerChoice> {
     filtered_supply_v: f64,
     /// Present rotor speed limits (reused buffer, one per rotor).
     limits_rad_s: Vec<f64>,
+    /// [`input_limit`] of each sampled input, in [`SAMPLE_INPUTS`] order.
+    input_limits: [f64; SAMPLE_INPUTS],
     /// The last sample of [`ControllerModel::evaluate`], for `fmi2DoStep` to reuse.
     evaluated: Evaluated,
     _airframe: PhantomData<A>,
@@ -307,6 +334,17 @@ impl<A: ControllerChoice> ControllerModel<A> {
         dt_s: f64,
         inputs: &[f64; SAMPLE_INPUTS],
     ) -> Result<(Vec<f64>, Vec<f64>), String> {
+        if let Some(k) = inputs
+            .iter()
+            .zip(&self.input_limits)
+            .position(|(value, limit)| value.abs() > *limit)
+        {
+            let (name, unit, limit) = sample_input_limits().nth(k).expect("one per input");
+            return Err(format!(
+                "input {name} = {:e} {unit} is outside [-{limit:e}, {limit:e}], the range the control law is defined on (connect the plant's measured state and a reference)",
+                inputs[k]
+            ));
+        }
         let state = Self::measured_state(inputs)?;
         let reference = Self::reference(inputs);
         let supply = self.filtered_supply_v;
@@ -411,18 +449,13 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
                     .description(description),
             );
         }
-        for (name, unit, description) in state_inputs() {
+        for (name, unit, description) in state_inputs().chain(REFERENCE_INPUTS) {
             let start = if name == "qw" { 1.0 } else { 0.0 };
+            let limit = input_limit(unit);
             variables.push(
                 Variable::input(name, start)
                     .unit(unit)
-                    .description(description),
-            );
-        }
-        for (name, unit, description) in REFERENCE_INPUTS {
-            variables.push(
-                Variable::input(name, 0.0)
-                    .unit(unit)
+                    .range(-limit, limit)
                     .description(description),
             );
         }
@@ -496,6 +529,13 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
             supply_filter_time_constant: ctx.real("supply_filter_time_constant")?,
             filtered_supply_v: 0.0,
             limits_rad_s: Vec::with_capacity(A::ROTOR_COUNT),
+            input_limits: {
+                let mut limits = [0.0; SAMPLE_INPUTS];
+                for (slot, (_, _, limit)) in limits.iter_mut().zip(sample_input_limits()) {
+                    *slot = limit;
+                }
+                limits
+            },
             evaluated: Evaluated::default(),
             _airframe: PhantomData,
         })

@@ -475,3 +475,104 @@ fn rotor_speeds_are_limited_by_the_selected_preset_not_the_default() {
         host.log()
     );
 }
+
+/// The controllers' measured-state and reference inputs have a declared range far beyond
+/// any flight. Beyond it (the long fuzz run found vy = -f64::MAX, q = 0.316: a rotation
+/// overflowed to NaN, a clamp bound became NaN, a panic inside the FMU, fmi2Fatal) the input
+/// is accepted with a warning and the sample is refused with fmi2Error naming it; at the
+/// ends of the range, one input at +max and another at -max, both laws initialise and step
+/// with finite outputs (nothing in the laws overflows there).
+#[test]
+fn controllers_refuse_inputs_beyond_their_range_and_saturate_within() {
+    const INPUTS: [&str; 19] = [
+        "x",
+        "y",
+        "z",
+        "qw",
+        "qx",
+        "qy",
+        "qz",
+        "vx",
+        "vy",
+        "vz",
+        "p",
+        "q",
+        "r",
+        "x_ref",
+        "y_ref",
+        "z_ref",
+        "phi_ref",
+        "theta_ref",
+        "psi_ref",
+    ];
+    let new_host = |six_motor: bool, law: &str| {
+        let mut host = if six_motor {
+            Host::new::<multirotor_fmus::SixMotorController>("six")
+        } else {
+            Host::new::<multirotor_fmus::QuadController>("quad")
+        };
+        assert_eq!(host.set_str("law", law), Status::Ok);
+        host
+    };
+    let limit = |host: &Host, name: &str| {
+        let var = &host.inst.definition().variable(name).unwrap().var;
+        let (min, max) = (var.min.unwrap(), var.max.unwrap());
+        assert!(min == -max && max >= 10.0, "{name}: [{min}, {max}]");
+        max
+    };
+    let mut checked = 0;
+    for law in ["cascaded", "thesis"] {
+        for six_motor in [false, true] {
+            for name in INPUTS {
+                for (value, q) in [(f64::MAX, 0.0), (-f64::MAX, 0.31640625)] {
+                    let mut host = new_host(six_motor, law);
+                    assert_eq!(host.set(name, value), Status::Warning, "{name}");
+                    if name != "q" {
+                        assert_eq!(host.set("q", q), Status::Ok);
+                    }
+                    let status = host.try_initialize();
+                    let message = host.last_error().unwrap_or_default();
+                    assert!(
+                        status == Status::Error
+                            && message.contains(&format!("input {name} = {value:e}"))
+                            && message.contains("outside"),
+                        "{} {law} {name} = {value}: {status:?} {:?}",
+                        host.id(),
+                        host.log()
+                    );
+                }
+            }
+            for (i, first) in INPUTS.iter().enumerate() {
+                for second in &INPUTS[i + 1..] {
+                    for sign in [1.0, -1.0] {
+                        let mut host = new_host(six_motor, law);
+                        let (a, b) = (sign * limit(&host, first), -sign * limit(&host, second));
+                        assert_eq!(host.set(first, a), Status::Ok);
+                        assert_eq!(host.set(second, b), Status::Ok);
+                        let status = host.try_initialize();
+                        assert_eq!(
+                            status,
+                            Status::Ok,
+                            "{first} = {a}, {second} = {b}: {:?}",
+                            host.log()
+                        );
+                        host.step(DT);
+                        let rotors = if six_motor { 6 } else { 4 };
+                        for k in 1..=rotors {
+                            for output in [format!("rotor_speed_ref_{k}"), format!("voltage_{k}")] {
+                                let value = host.get(&output);
+                                assert!(
+                                    value.is_finite() && value >= 0.0,
+                                    "{} {law} {first} = {a}, {second} = {b}: {output} = {value}",
+                                    host.id()
+                                );
+                            }
+                        }
+                        checked += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert_eq!(checked, 2 * 2 * 19 * 18);
+}

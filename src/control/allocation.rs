@@ -264,7 +264,7 @@ impl Allocator {
 
     fn clamp(&self, x: &mut [f64]) {
         for (v, u) in x.iter_mut().zip(&self.upper) {
-            *v = v.clamp(0.0, *u);
+            *v = super::bounded(*v, 0.0, *u);
         }
     }
 
@@ -306,7 +306,7 @@ impl Allocator {
                 .filter(|(_, excess)| *excess > 1e-12)
                 .max_by(|a, b| a.1.total_cmp(&b.1));
             let Some((i, _)) = worst else { break };
-            fixed[i] = Some(x[i].clamp(0.0, self.upper[i]));
+            fixed[i] = Some(super::bounded(x[i], 0.0, self.upper[i]));
             let mut n_free = 0;
             for j in 0..n {
                 if fixed[j].is_none() {
@@ -475,7 +475,7 @@ impl Allocator {
         if low > high {
             return false;
         }
-        let chosen = demand[thrust].clamp(low, high);
+        let chosen = super::bounded(demand[thrust], low, high);
         for i in 0..n {
             out[i] = base[i] + chosen * per_newton[i];
         }

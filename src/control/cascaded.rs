@@ -377,7 +377,7 @@ impl Controller for CascadedController {
                 let heading = heading.normalize();
                 let forward = force.dot(&heading);
                 let capacity = g.pusher_fraction * self.pusher_capacity_n;
-                pusher_force = forward.clamp(0.0, capacity);
+                pusher_force = super::bounded(forward, 0.0, capacity);
                 if forward > capacity && g.pushers_only_forward {
                     // Stay level: the forward demand beyond the pushers is dropped.
                     forward_limited = true;
@@ -431,7 +431,7 @@ impl Controller for CascadedController {
         // turn; the command is shaped so that the yaw rate can be braked to zero on the heading.
         let yaw_error = error_vector[2];
         let yaw_limit = (2.0 * g.yaw_braking_acceleration_rad_s2 * yaw_error.abs()).sqrt();
-        rate_command[2] = rate_command[2].clamp(-yaw_limit, yaw_limit);
+        rate_command[2] = super::bounded(rate_command[2], -yaw_limit, yaw_limit);
         // The quaternion error contains the heading error; the sign choice above takes the
         // shortest way round.
 

@@ -89,6 +89,22 @@ pub fn speeds_to_voltages(motors: &[DcMotor], rotor_speeds_rad_s: &[f64]) -> Vec
     voltages
 }
 
+/// `x` limited to `[low, high]`: `f64::clamp` for ordered bounds, bit for bit, but without
+/// its panic when a bound is NaN (or `low > high`), which bounds computed from measured
+/// inputs can be when those overflow; the caller's finiteness check of the result then
+/// reports the inputs instead of a panic inside an FMU.
+#[inline]
+pub fn bounded(x: f64, low: f64, high: f64) -> f64 {
+    let mut y = x;
+    if y < low {
+        y = low;
+    }
+    if y > high {
+        y = high;
+    }
+    y
+}
+
 /// [`speeds_to_voltages`] into a buffer the caller keeps (no allocation per step).
 pub fn speeds_to_voltages_into(
     motors: &[DcMotor],
