@@ -207,7 +207,14 @@ impl FmuModel for Battery {
         };
         let current = self.total_input_current(values);
         let terminal = battery.terminal_voltage(self.soc, current);
-        self.energy_j += terminal * current * h;
+        let energy_j = self.energy_j + terminal * current * h;
+        if !energy_j.is_finite() {
+            // Only an absurd step length gets here (the fuzz run's h = f64::MAX).
+            return StepOutcome::Discard(format!(
+                "a step of {h} s at {current} A and {terminal} V makes the drawn energy overflow ({energy_j} J); the state is kept at the start of the step: use a shorter communication step"
+            ));
+        }
+        self.energy_j = energy_j;
         self.soc = battery.step(self.soc, current, h);
         self.previous_current_a = self.held_current_a;
         self.held_current_a = current;

@@ -576,3 +576,28 @@ fn controllers_refuse_inputs_beyond_their_range_and_saturate_within() {
     }
     assert_eq!(checked, 2 * 2 * 19 * 18);
 }
+
+/// A communication step of f64::MAX seconds (found by the long fuzz run: the battery then
+/// reported energy_drawn = -inf with fmi2OK) is discarded with its reason, the battery's
+/// state kept; a normal step afterwards continues from it.
+#[test]
+fn battery_discards_a_step_that_overflows_its_energy() {
+    let mut host = Host::new::<multirotor_fmus::Battery>("battery");
+    host.initialize();
+    assert_eq!(host.set("current_1", 2.0), Status::Ok);
+    host.step(0.1);
+    let energy = host.get("energy_drawn");
+    let charge = host.get("state_of_charge");
+    assert!(energy > 0.0 && energy.is_finite());
+    let t = host.inst.time();
+    assert_eq!(host.inst.do_step(t, f64::MAX, true), Status::Discard);
+    assert!(
+        host.log()
+            .iter()
+            .any(|(_, _, m)| m.contains("energy overflow") && m.contains("state is kept")),
+        "{:?}",
+        host.log()
+    );
+    assert_eq!(host.get("energy_drawn"), energy);
+    assert_eq!(host.get("state_of_charge"), charge);
+}
