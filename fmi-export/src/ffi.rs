@@ -8,6 +8,7 @@
 use std::collections::HashSet;
 use std::ffi::{c_char, c_int, c_uint, c_void, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::RwLock;
 
 use crate::instance::{mask, Instance, StatusAnswer};
@@ -165,6 +166,19 @@ impl std::hash::Hasher for AddressHasher {
     }
 }
 
+/// Addresses [`is_live`] recently found in [`LIVE_INSTANCES`], so that the calls of a
+/// communication step (set, doStep, get on each of a few instances) do not each take the
+/// read lock (two locked atomic operations) and hash: a scan of these slots is a few plain
+/// loads. Invariant: a non-zero slot holds a live address. Slots are filled only under the
+/// read lock, and [`unregister_instance`] clears a freed address's slots under the write
+/// lock, before the instance's memory is released, so no slot can name freed memory. (A host
+/// that frees an instance on one thread while calling it on another is not protected by
+/// either form of the check: that race is the host's.) Eight slots: one library's instances
+/// in one system are usually fewer (the six Motor instances of the six-motor mission).
+static RECENTLY_LIVE: [AtomicUsize; 8] = [const { AtomicUsize::new(0) }; 8];
+/// Where [`is_live`] puts the next address it caches (round robin).
+static NEXT_RECENT_SLOT: AtomicUsize = AtomicUsize::new(0);
+
 fn register_instance(c: fmi2Component) {
     let mut live = LIVE_INSTANCES.write().unwrap_or_else(|e| e.into_inner());
     live.get_or_insert_with(|| HashSet::with_hasher(AddressHash))
@@ -174,13 +188,40 @@ fn register_instance(c: fmi2Component) {
 /// Removes `c` from the live set; false if it was not live (freed already, or never ours).
 fn unregister_instance(c: fmi2Component) -> bool {
     let mut live = LIVE_INSTANCES.write().unwrap_or_else(|e| e.into_inner());
+    for slot in &RECENTLY_LIVE {
+        // Under the write lock no reader is filling a slot.
+        if slot.load(Ordering::Relaxed) == c as usize {
+            slot.store(0, Ordering::Relaxed);
+        }
+    }
     live.as_mut().is_some_and(|set| set.remove(&(c as usize)))
 }
 
 #[inline]
 fn is_live(c: fmi2Component) -> bool {
+    let address = c as usize;
+    // Acquire pairs with the lock release of the thread that filled or cleared the slot.
+    if address != 0
+        && RECENTLY_LIVE
+            .iter()
+            .any(|slot| slot.load(Ordering::Acquire) == address)
+    {
+        return true;
+    }
+    is_live_locked(address)
+}
+
+#[cold]
+#[inline(never)]
+fn is_live_locked(address: usize) -> bool {
     let live = LIVE_INSTANCES.read().unwrap_or_else(|e| e.into_inner());
-    live.as_ref().is_some_and(|set| set.contains(&(c as usize)))
+    let found = live.as_ref().is_some_and(|set| set.contains(&address));
+    if found && address != 0 {
+        // Still under the read lock: no unregister can run between the lookup and the store.
+        let slot = NEXT_RECENT_SLOT.fetch_add(1, Ordering::Relaxed) % RECENTLY_LIVE.len();
+        RECENTLY_LIVE[slot].store(address, Ordering::Release);
+    }
+    found
 }
 
 /// Runs `f` on the instance behind `c`. NULL, freed or foreign pointers give fmi2Error

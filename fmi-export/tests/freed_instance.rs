@@ -99,5 +99,52 @@ fn calls_on_a_freed_or_wild_instance_return_error() {
         assert!(!d.is_null());
         assert_eq!(fmi2SetupExperiment(d, 0, 0.0, 0.0, 0, 0.0), OK);
         fmi2FreeInstance(d);
+        // More instances than the layer's cache of recently checked addresses (8), used in
+        // turn so that the cache fills and cycles, then every third freed: the freed ones are
+        // refused (whether or not their address was cached), the others still work.
+        let many: Vec<fmi2Component> = (0..12)
+            .map(|_| {
+                let c = fmi2Instantiate(
+                    c"many".as_ptr(),
+                    FMI2_CO_SIMULATION,
+                    guid.as_ptr(),
+                    null(),
+                    &functions,
+                    FMI2_FALSE,
+                    FMI2_FALSE,
+                );
+                assert!(!c.is_null());
+                assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), OK);
+                assert_eq!(fmi2EnterInitializationMode(c), OK);
+                assert_eq!(fmi2ExitInitializationMode(c), OK);
+                c
+            })
+            .collect();
+        for round in 0..3 {
+            for &c in &many {
+                assert_eq!(fmi2DoStep(c, 0.01 * round as f64, 0.01, FMI2_TRUE), OK);
+            }
+        }
+        for (k, &c) in many.iter().enumerate().rev() {
+            if k % 3 == 0 {
+                fmi2FreeInstance(c);
+            }
+        }
+        for round in 3..5 {
+            for (k, &c) in many.iter().enumerate() {
+                let expected = if k % 3 == 0 { ERROR } else { OK };
+                assert_eq!(
+                    fmi2DoStep(c, 0.01 * round as f64, 0.01, FMI2_TRUE),
+                    expected,
+                    "instance {k} in round {round}"
+                );
+            }
+        }
+        for (k, &c) in many.iter().enumerate() {
+            if k % 3 != 0 {
+                fmi2FreeInstance(c);
+            }
+            assert_eq!(fmi2Reset(c), ERROR, "instance {k} after all are freed");
+        }
     }
 }
