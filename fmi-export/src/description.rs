@@ -252,6 +252,9 @@ pub struct ModelDefinition {
     pub independent_vr: Option<u32>,
     /// For each base type: vr -> the precomputed fmi2SetXXX checks of that variable.
     pub(crate) set_checks: [Vec<SetCheck>; 4],
+    /// The value references of the Real outputs as runs of consecutive references
+    /// `start..end`, for the layer's check that no call returns a non-finite output.
+    pub(crate) real_output_runs: Vec<std::ops::Range<usize>>,
 }
 
 pub(crate) fn type_slot(t: VarType) -> usize {
@@ -562,6 +565,17 @@ pub fn build_definition(info: ModelInfo, vars: Vec<Variable>) -> Result<ModelDef
     let set_checks = by_type
         .each_ref()
         .map(|ps| ps.iter().map(|&p| SetCheck::of(&resolved[p])).collect());
+    let mut real_output_runs: Vec<std::ops::Range<usize>> = Vec::new();
+    for &p in &by_type[type_slot(VarType::Real)] {
+        if resolved[p].var.causality != Causality::Output {
+            continue;
+        }
+        let vr = resolved[p].vr as usize;
+        match real_output_runs.last_mut() {
+            Some(run) if run.end == vr => run.end += 1,
+            _ => real_output_runs.push(vr..vr + 1),
+        }
+    }
     let mut def = ModelDefinition {
         info,
         guid: String::new(),
@@ -572,6 +586,7 @@ pub fn build_definition(info: ModelInfo, vars: Vec<Variable>) -> Result<ModelDef
         units,
         independent_vr,
         set_checks,
+        real_output_runs,
     };
     def.guid = guid_string(fnv1a_128(def.interface_fingerprint().as_bytes()));
     Ok(def)

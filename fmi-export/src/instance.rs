@@ -400,6 +400,67 @@ impl Instance {
         Status::Error
     }
 
+    /// Whether every Real output is finite: a call that returns fmi2OK never hands the host a
+    /// NaN or an infinity (a model's arithmetic can overflow for absurd but finite
+    /// parameters or inputs; the long fuzz runs found such cases). A scan of contiguous
+    /// slices, cheap beside any model step.
+    #[inline]
+    fn outputs_finite(&self) -> bool {
+        let reals = &self.values.reals;
+        self.def
+            .real_output_runs
+            .iter()
+            .all(|run| reals[run.clone()].iter().all(|x| x.is_finite()))
+    }
+
+    /// fmi2Error for a model call that left a non-finite Real output: names the output and
+    /// the Real parameters the host set (largest magnitude first), the usual cause.
+    #[cold]
+    #[inline(never)]
+    fn non_finite_output(&mut self, func: &str) -> Status {
+        let reals = &self.values.reals;
+        let name_of = |vr: usize| {
+            let p = self.def.by_type[crate::description::type_slot(VarType::Real)][vr];
+            self.def.variables[p].var.name.clone()
+        };
+        let (vr, value) = self
+            .def
+            .real_output_runs
+            .iter()
+            .flat_map(|run| run.clone())
+            .map(|vr| (vr, reals[vr]))
+            .find(|(_, x)| !x.is_finite())
+            .expect("called when an output is not finite");
+        let mut set: Vec<(usize, f64)> = (0..reals.len())
+            .filter(|&vr| {
+                self.values.host_set[0][vr] && {
+                    let p = self.def.by_type[0][vr];
+                    matches!(self.def.variables[p].var.causality, Causality::Parameter)
+                }
+            })
+            .map(|vr| (vr, reals[vr]))
+            .collect();
+        set.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+        let parameters = if set.is_empty() {
+            "no parameter was set by the host".to_string()
+        } else {
+            let listed: Vec<String> = set
+                .iter()
+                .take(4)
+                .map(|&(vr, x)| format!("{} = {x:e}", name_of(vr)))
+                .collect();
+            format!(
+                "parameters set by the host, largest first: {}",
+                listed.join(", ")
+            )
+        };
+        let (output, t) = (name_of(vr), self.time);
+        self.fail(
+            func,
+            format_args!("output {output} = {value} is not finite at t = {t} s: the model's arithmetic overflowed for its present parameters and inputs ({parameters})"),
+        )
+    }
+
     /// Enters Fatal (after a panic or an unrecoverable model error).
     pub(crate) fn fatal(&mut self, func: &str, msg: impl Display) -> Status {
         self.logger
@@ -524,12 +585,14 @@ impl Instance {
         }
         if in_init && self.init_dirty {
             match self.call_model(func, |m, v, l| m.evaluate_initial(v, l))? {
+                Ok(()) if !self.outputs_finite() => return Err(self.non_finite_output(func)),
                 Ok(()) => self.init_dirty = false,
                 Err(e) => return Err(self.fail(func, e)),
             }
         }
         if self.outputs_dirty && self.state == State::StepComplete {
             match self.call_model(func, |m, v, l| m.evaluate_outputs(v, l))? {
+                Ok(()) if !self.outputs_finite() => return Err(self.non_finite_output(func)),
                 Ok(()) => self.outputs_dirty = false,
                 Err(e) => return Err(self.fail(func, e)),
             }
@@ -641,6 +704,7 @@ impl Instance {
         match self.call_model(F, |m, v, l| m.exit_initialization(v, l)) {
             Err(s) => s,
             Ok(Err(e)) => self.fail(F, e),
+            Ok(Ok(())) if !self.outputs_finite() => self.non_finite_output(F),
             Ok(Ok(())) => {
                 self.state = State::StepComplete;
                 self.last_successful_time = self.time;
@@ -983,6 +1047,12 @@ impl Instance {
         let out = match self.call_model(F, |m, v, l| m.do_step(tc, h, v, l)) {
             Ok(o) => o,
             Err(s) => return s,
+        };
+        let out = match out {
+            StepOutcome::Ok | StepOutcome::Warning(_) if !self.outputs_finite() => {
+                return self.non_finite_output(F)
+            }
+            out => out,
         };
         let status = match out {
             StepOutcome::Ok => {

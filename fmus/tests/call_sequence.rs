@@ -601,3 +601,30 @@ fn battery_discards_a_step_that_overflows_its_energy() {
     assert_eq!(host.get("energy_drawn"), energy);
     assert_eq!(host.get("state_of_charge"), charge);
 }
+
+/// Absurd but finite parameters can overflow a model's arithmetic (the long fuzz run: a Motor
+/// with back_emf_constant = f64::MAX, inductance 0 and the advance-ratio loss on reported
+/// current = NaN with fmi2OK). The FMI layer never returns a non-finite Real output with
+/// fmi2OK: the call fails with fmi2Error naming the output and the parameters the host set.
+#[test]
+fn a_non_finite_output_fails_the_call_and_names_the_host_parameters() {
+    let mut host = Host::new::<multirotor_fmus::Motor>("motor");
+    assert_eq!(host.set("back_emf_constant", f64::MAX), Status::Ok);
+    assert_eq!(host.set("inductance", 0.0), Status::Ok);
+    assert_eq!(host.set_bool("advance_ratio_enabled", true), Status::Ok);
+    let status = host.try_initialize();
+    let message = host.last_error().unwrap_or_default();
+    assert_eq!(status, Status::Error, "{:?}", host.log());
+    assert!(
+        message.contains("is not finite")
+            && message.contains("back_emf_constant = 1.7976931348623157e308"),
+        "{message}"
+    );
+    // The same motor with its preset's constant works.
+    let mut good = Host::new::<multirotor_fmus::Motor>("motor");
+    assert_eq!(good.set("inductance", 0.0), Status::Ok);
+    assert_eq!(good.set_bool("advance_ratio_enabled", true), Status::Ok);
+    good.initialize();
+    good.step(DT);
+    assert!(good.get("current").is_finite());
+}
