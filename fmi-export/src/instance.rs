@@ -786,7 +786,31 @@ impl Instance {
         if self.logger.calls_enabled() {
             self.log_call(format_args!("{F}(vr={vrs:?}) -> {:?}", &out[..vrs.len()]));
         }
+        // Model calls that leave a non-finite output fail (see `outputs_finite`), so only a
+        // read after such a failure (Error state, allowed for debugging) can meet one here.
+        if !out[..vrs.len()].iter().all(|x| x.is_finite()) {
+            return self.non_finite_read(F, vrs, out);
+        }
         Status::Ok
+    }
+
+    /// fmi2Warning for a read that returns a non-finite value, naming it; the values are
+    /// returned as they are (the state does not change).
+    #[cold]
+    #[inline(never)]
+    fn non_finite_read(&mut self, func: &str, vrs: &[u32], out: &[f64]) -> Status {
+        let (vr, x) = vrs
+            .iter()
+            .zip(out)
+            .find(|(_, x)| !x.is_finite())
+            .expect("called when a value is not finite");
+        let p = self.def.by_type[crate::description::type_slot(VarType::Real)][*vr as usize];
+        let name = self.def.variables[p].var.name.clone();
+        let state = self.state.name();
+        self.logger.warning(format_args!(
+            "{func}: variable \"{name}\" = {x} is not finite (state {state}: the values of a call that failed)"
+        ));
+        Status::Warning
     }
 
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Status {

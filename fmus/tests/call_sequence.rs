@@ -620,6 +620,12 @@ fn a_non_finite_output_fails_the_call_and_names_the_host_parameters() {
             && message.contains("back_emf_constant = 1.7976931348623157e308"),
         "{message}"
     );
+    // Reading it afterwards (allowed in the Error state, for debugging) gives the value
+    // with fmi2Warning, never fmi2OK.
+    let vr = host.vr("current", VarType::Real);
+    let mut current = [0.0];
+    assert_eq!(host.inst.get_real(&[vr], &mut current), Status::Warning);
+    assert!(current[0].is_nan());
     // The same motor with its preset's constant works.
     let mut good = Host::new::<multirotor_fmus::Motor>("motor");
     assert_eq!(good.set("inductance", 0.0), Status::Ok);
