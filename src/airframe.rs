@@ -462,6 +462,8 @@ impl Airframe {
             }
             return total;
         }
+        // Filled by this airframe with the same switches (every use refills them first).
+        debug_assert!(!self.rotor_effects_enabled());
         let omega = environment.angular_velocity_body_rad_s;
         for (rotor, fixed) in self.rotors.iter().zip(&loads.fixed) {
             total += Wrench {

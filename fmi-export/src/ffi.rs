@@ -174,10 +174,11 @@ impl std::hash::Hasher for AddressHasher {
 /// lock, before the instance's memory is released, so no slot can name freed memory. (A host
 /// that frees an instance on one thread while calling it on another is not protected by
 /// either form of the check: that race is the host's.) Eight slots: one library's instances
-/// in one system are usually fewer (the six Motor instances of the six-motor mission).
+/// in one system are usually fewer (the six Motor instances of the six-motor mission). An
+/// address takes a free slot and keeps it until its instance is freed: with more instances
+/// in turn than slots, the first eight stay fast and the others take the locked lookup
+/// (round-robin replacement would make every call miss).
 static RECENTLY_LIVE: [AtomicUsize; 8] = [const { AtomicUsize::new(0) }; 8];
-/// Where [`is_live`] puts the next address it caches (round robin).
-static NEXT_RECENT_SLOT: AtomicUsize = AtomicUsize::new(0);
 
 fn register_instance(c: fmi2Component) {
     let mut live = LIVE_INSTANCES.write().unwrap_or_else(|e| e.into_inner());
@@ -200,7 +201,10 @@ fn unregister_instance(c: fmi2Component) -> bool {
 #[inline]
 fn is_live(c: fmi2Component) -> bool {
     let address = c as usize;
-    // Acquire pairs with the lock release of the thread that filled or cleared the slot.
+    // Acquire pairs with the Release store of `is_live_locked` (made after its lookup under
+    // the read lock found the address registered). A clearing store in
+    // `unregister_instance` is seen by every later call in program order or after the
+    // host's own synchronisation with the freeing thread (coherence).
     if address != 0
         && RECENTLY_LIVE
             .iter()
@@ -218,8 +222,13 @@ fn is_live_locked(address: usize) -> bool {
     let found = live.as_ref().is_some_and(|set| set.contains(&address));
     if found && address != 0 {
         // Still under the read lock: no unregister can run between the lookup and the store.
-        let slot = NEXT_RECENT_SLOT.fetch_add(1, Ordering::Relaxed) % RECENTLY_LIVE.len();
-        RECENTLY_LIVE[slot].store(address, Ordering::Release);
+        // A free slot only; two threads racing for one: the loser stays uncached.
+        if let Some(slot) = RECENTLY_LIVE
+            .iter()
+            .find(|slot| slot.load(Ordering::Relaxed) == 0)
+        {
+            let _ = slot.compare_exchange(0, address, Ordering::Release, Ordering::Relaxed);
+        }
     }
     found
 }

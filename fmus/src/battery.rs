@@ -209,9 +209,10 @@ impl FmuModel for Battery {
         let terminal = battery.terminal_voltage(self.soc, current);
         let energy_j = self.energy_j + terminal * current * h;
         if !energy_j.is_finite() {
-            // Only an absurd step length gets here (the fuzz run's h = f64::MAX).
+            // An absurd step length (the fuzz run's h = f64::MAX) or absurd currents (the
+            // current inputs have no declared range: a battery is not asked what it can give).
             return StepOutcome::Discard(format!(
-                "a step of {h} s at {current} A and {terminal} V makes the drawn energy overflow ({energy_j} J); the state is kept at the start of the step: use a shorter communication step"
+                "the drawn energy overflows ({energy_j} J) in a step of {h} s at a total current of {current} A (the sum of the current inputs) and {terminal} V; the state is kept at the start of the step: check the current inputs and the communication step"
             ));
         }
         self.energy_j = energy_j;

@@ -634,3 +634,56 @@ fn a_non_finite_output_fails_the_call_and_names_the_host_parameters() {
     good.step(DT);
     assert!(good.get("current").is_finite());
 }
+
+/// fmi2SetInteger, fmi2SetBoolean and fmi2SetString through the layer's quick pass: values in
+/// range are accepted, an Integer parameter outside its declared range is refused naming it
+/// (and nothing of the call applied), and fixed parameters cannot be set after
+/// initialisation, for each type.
+#[test]
+fn integer_boolean_and_string_sets_keep_their_checks() {
+    let mut host = Host::new::<multirotor_fmus::SixMotor>("plant");
+    let seed = host.vr("imu_seed", VarType::Integer);
+    let spin = host.vr("rotor_1_spin", VarType::Integer);
+    assert_eq!(host.inst.set_integer(&[seed, spin], &[7, -1]), Status::Ok);
+    assert_eq!(host.inst.set_integer(&[seed, spin], &[8, 2]), Status::Error);
+    let message = host.last_error().unwrap_or_default();
+    assert!(
+        message.contains("rotor_1_spin") && message.contains("outside [-1, 1]"),
+        "{message}"
+    );
+    // All or nothing: the seed of the refused call was not applied.
+    let mut ints = [0; 2];
+    assert_eq!(host.inst.get_integer(&[seed, spin], &mut ints), Status::Ok);
+    assert_eq!(ints, [7, -1]);
+    assert_eq!(host.inst.reset(), Status::Ok);
+    assert_eq!(host.inst.set_integer(&[seed], &[-1]), Status::Error);
+    assert!(host.last_error().unwrap_or_default().contains("imu_seed"));
+    assert_eq!(host.inst.reset(), Status::Ok);
+    assert_eq!(host.set_bool("rotor_drag_enabled", true), Status::Ok);
+    assert_eq!(host.set_str("preset", "six-motor"), Status::Ok);
+    host.initialize();
+    for name in ["imu_seed", "rotor_drag_enabled", "preset"] {
+        let status = match name {
+            "imu_seed" => host.inst.set_integer(&[seed], &[3]),
+            "rotor_drag_enabled" => host.set_bool(name, false),
+            _ => host.set_str(name, "thesis-six-motor"),
+        };
+        assert_eq!(status, Status::Error, "{name}");
+        assert_eq!(host.inst.reset(), Status::Ok);
+        host.initialize();
+    }
+    let messages: Vec<String> = host
+        .log()
+        .iter()
+        .filter(|(s, _, _)| *s == Status::Error)
+        .map(|(_, _, m)| m.clone())
+        .collect();
+    for name in ["imu_seed", "rotor_drag_enabled", "preset"] {
+        assert!(
+            messages
+                .iter()
+                .any(|m| m.contains(&format!("\"{name}\"")) && m.contains("cannot be set")),
+            "{name}: {messages:?}"
+        );
+    }
+}

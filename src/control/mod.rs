@@ -90,9 +90,11 @@ pub fn speeds_to_voltages(motors: &[DcMotor], rotor_speeds_rad_s: &[f64]) -> Vec
 }
 
 /// `x` limited to `[low, high]`: `f64::clamp` for ordered bounds, bit for bit, but without
-/// its panic when a bound is NaN (or `low > high`), which bounds computed from measured
-/// inputs can be when those overflow; the caller's finiteness check of the result then
-/// reports the inputs instead of a panic inside an FMU.
+/// its panic when a bound is NaN (or `low > high`). Bounds computed from measured inputs
+/// could be NaN if those overflowed the arithmetic; the controller FMU refuses inputs beyond
+/// a declared range so that they do not, and this keeps a panic out of the FMU should one
+/// slip through (a NaN bound then limits nothing on that side; the FMI layer refuses a
+/// non-finite output).
 #[inline]
 pub fn bounded(x: f64, low: f64, high: f64) -> f64 {
     let mut y = x;
