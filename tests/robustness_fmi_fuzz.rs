@@ -4,8 +4,9 @@
 //! its checks are in `robustness/fmi_harness.rs`, shared with the libFuzzer target
 //! `fuzz/fuzz_targets/fmi_calls.rs`.
 //!
-//! `ROBUST_FUZZ_RUNS=N` sets the number of sequences per model (default 60), `ROBUST_FUZZ_SEED`
-//! the first seed: a longer run is `ROBUST_FUZZ_RUNS=20000 cargo test --release --test
+//! `ROBUST_FUZZ_RUNS=N` sets the number of sequences per model (default 1000, about 15 s:
+//! the panics and non-finite outputs that runs of 400 and 5000 found did not show in 60),
+//! `ROBUST_FUZZ_SEED` the first seed: a longer run is `ROBUST_FUZZ_RUNS=20000 cargo test --release --test
 //! robustness_fmi_fuzz -- --nocapture`.
 
 #[path = "robustness/fmi_harness.rs"]
@@ -31,7 +32,7 @@ fn random_call_sequences_never_crash_and_illegal_calls_are_refused_and_logged() 
         "{:?}",
         models.iter().map(|m| &m.id).collect::<Vec<_>>()
     );
-    let runs = env_u64("ROBUST_FUZZ_RUNS", 60);
+    let runs = env_u64("ROBUST_FUZZ_RUNS", 1000);
     let seed0 = env_u64("ROBUST_FUZZ_SEED", 1);
     let started = std::time::Instant::now();
     let mut host = Host::new(&lib, &models);
@@ -95,7 +96,7 @@ fn arbitrary_bytes_into_deserialize_fmu_state_are_refused_or_applied_safely() {
     let Some((lib, models)) = open_fmus() else {
         return;
     };
-    let runs = env_u64("ROBUST_FUZZ_RUNS", 60) * 4;
+    let runs = env_u64("ROBUST_FUZZ_RUNS", 1000) * 4;
     let (mut accepted, mut refused) = (0u64, 0u64);
     for model in &models {
         let blob = harness::serialized_state(&lib, model, 5);
