@@ -6,8 +6,8 @@
 //!
 //! `ROBUST_FUZZ_RUNS=N` sets the number of sequences per model (default 1000, about 15 s:
 //! the panics and non-finite outputs that runs of 400 and 5000 found did not show in 60),
-//! `ROBUST_FUZZ_SEED` the first seed: a longer run is `ROBUST_FUZZ_RUNS=20000 cargo test --release --test
-//! robustness_fmi_fuzz -- --nocapture`.
+//! `ROBUST_FUZZ_SEED` the first seed: a longer run is
+//! `ROBUST_FUZZ_RUNS=20000 cargo test --release --test robustness_fmi_fuzz -- --nocapture`.
 
 #[path = "robustness/fmi_harness.rs"]
 mod harness;
