@@ -43,9 +43,9 @@ fn calls_on_a_freed_or_wild_instance_return_error() {
             .clone(),
     )
     .unwrap();
-    unsafe {
+    let instantiate = |name: &std::ffi::CStr| unsafe {
         let c = fmi2Instantiate(
-            c"freed".as_ptr(),
+            name.as_ptr(),
             FMI2_CO_SIMULATION,
             guid.as_ptr(),
             null(),
@@ -53,7 +53,11 @@ fn calls_on_a_freed_or_wild_instance_return_error() {
             FMI2_FALSE,
             FMI2_FALSE,
         );
-        assert!(!c.is_null());
+        assert!(!c.is_null(), "fmi2Instantiate({name:?}) failed");
+        c
+    };
+    unsafe {
+        let c = instantiate(c"freed");
         assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), OK);
         assert_eq!(fmi2EnterInitializationMode(c), OK);
         assert_eq!(fmi2ExitInitializationMode(c), OK);
@@ -87,16 +91,7 @@ fn calls_on_a_freed_or_wild_instance_return_error() {
         fmi2FreeInstance(0x10 as fmi2Component);
         assert!(fake.iter().all(|&w| w == 0), "the wild memory was written");
         // A new instance still works after all that.
-        let d = fmi2Instantiate(
-            c"after".as_ptr(),
-            FMI2_CO_SIMULATION,
-            guid.as_ptr(),
-            null(),
-            &functions,
-            FMI2_FALSE,
-            FMI2_FALSE,
-        );
-        assert!(!d.is_null());
+        let d = instantiate(c"after");
         assert_eq!(fmi2SetupExperiment(d, 0, 0.0, 0.0, 0, 0.0), OK);
         fmi2FreeInstance(d);
         // More instances than the layer's cache of recently checked addresses (8), used in
@@ -104,16 +99,7 @@ fn calls_on_a_freed_or_wild_instance_return_error() {
         // refused (whether or not their address was cached), the others still work.
         let many: Vec<fmi2Component> = (0..12)
             .map(|_| {
-                let c = fmi2Instantiate(
-                    c"many".as_ptr(),
-                    FMI2_CO_SIMULATION,
-                    guid.as_ptr(),
-                    null(),
-                    &functions,
-                    FMI2_FALSE,
-                    FMI2_FALSE,
-                );
-                assert!(!c.is_null());
+                let c = instantiate(c"many");
                 assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), OK);
                 assert_eq!(fmi2EnterInitializationMode(c), OK);
                 assert_eq!(fmi2ExitInitializationMode(c), OK);
