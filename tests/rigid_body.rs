@@ -274,3 +274,75 @@ fn gyroscopic_torque_follows_the_rotor_momentum() {
         expected
     );
 }
+
+fn same_bits(a: &Vector3<f64>, b: &Vector3<f64>) -> bool {
+    a.iter()
+        .zip(b.iter())
+        .all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+/// `advance_and_evaluate` is `advance` then `evaluate_now`, bit for bit, and a change to the
+/// airframe between steps is seen by the next step (the held terms are not kept across).
+#[test]
+fn advance_and_evaluate_is_advance_then_evaluate_now() {
+    let vehicle = common::six_motor().build().unwrap();
+    let mut speeds = trim::hover(&vehicle).unwrap().rotor_speeds_rad_s;
+    speeds[0] *= 1.05;
+    speeds[4] = 900.0;
+    let inputs = PlantInputs::hovering(speeds);
+    let start = RigidBodyState::at_rest(Vector3::new(0.0, 0.0, 2.0), 0.1, -0.05, 0.3);
+    let mut one = Multirotor::new(vehicle.airframe.clone(), start);
+    let mut two = Multirotor::new(vehicle.airframe.clone(), start);
+    for step in 0..200 {
+        if step == 100 {
+            for plant in [&mut one, &mut two] {
+                plant.airframe.effects.rotor_drag.enabled = true;
+                plant.airframe.effects.rotor_drag.coefficient_kg = 5e-6;
+                plant.airframe.rotors[1].thrust_coefficient_n_s2 *= 0.9;
+            }
+        }
+        let combined = one.advance_and_evaluate(&inputs, 2e-3, DEFAULT_MAX_STEP_S);
+        two.advance(&inputs, 2e-3, DEFAULT_MAX_STEP_S);
+        let separate = two.evaluate_now(&inputs);
+        assert_eq!(one.state, two.state, "step {step}");
+        assert!(
+            same_bits(
+                &combined.specific_force_body_m_s2,
+                &separate.specific_force_body_m_s2
+            ) && same_bits(
+                &combined.angular_acceleration_rad_s2,
+                &separate.angular_acceleration_rad_s2
+            ),
+            "step {step}"
+        );
+    }
+    // The changed airframe acted: a fresh vehicle stepping only the original airframe ends
+    // elsewhere.
+    let mut unchanged = Multirotor::new(vehicle.airframe.clone(), start);
+    for _ in 0..200 {
+        unchanged.advance(&inputs, 2e-3, DEFAULT_MAX_STEP_S);
+    }
+    assert!((unchanged.state.position_m - one.state.position_m).norm() > 1e-6);
+}
+
+#[test]
+fn substeps_cover_the_step_without_rounding_into_an_extra_one() {
+    use multirotor::dynamics::substep_count;
+    for (duration, max_step, expected) in [
+        (1e-3, 1e-3, 1),
+        (0.5e-3, 1e-3, 1),
+        (1e-3 * (1.0 + 1e-13), 1e-3, 1),
+        (2e-3, 1e-3, 2),
+        (2.0001e-3, 1e-3, 3),
+        (0.01, 0.001, 10),
+        (0.3, 0.1, 3),
+        (0.0, 1e-3, 1),
+        (1e-3, 0.0, 1),
+    ] {
+        assert_eq!(
+            substep_count(duration, max_step),
+            expected,
+            "substep_count({duration}, {max_step})"
+        );
+    }
+}

@@ -400,6 +400,67 @@ impl Instance {
         Status::Error
     }
 
+    /// Whether every Real output is finite: a call that returns fmi2OK never hands the host a
+    /// NaN or an infinity (a model's arithmetic can overflow for absurd but finite
+    /// parameters or inputs; the long fuzz runs found such cases). A scan of contiguous
+    /// slices, cheap beside any model step.
+    #[inline]
+    fn outputs_finite(&self) -> bool {
+        let reals = &self.values.reals;
+        self.def
+            .real_output_runs
+            .iter()
+            .all(|run| reals[run.clone()].iter().all(|x| x.is_finite()))
+    }
+
+    /// fmi2Error for a model call that left a non-finite Real output: names the output and
+    /// the Real parameters the host set (largest magnitude first), the usual cause.
+    #[cold]
+    #[inline(never)]
+    fn non_finite_output(&mut self, func: &str) -> Status {
+        let reals = &self.values.reals;
+        let name_of = |vr: usize| {
+            let p = self.def.by_type[crate::description::type_slot(VarType::Real)][vr];
+            self.def.variables[p].var.name.clone()
+        };
+        let (vr, value) = self
+            .def
+            .real_output_runs
+            .iter()
+            .flat_map(|run| run.clone())
+            .map(|vr| (vr, reals[vr]))
+            .find(|(_, x)| !x.is_finite())
+            .expect("called when an output is not finite");
+        let mut set: Vec<(usize, f64)> = (0..reals.len())
+            .filter(|&vr| {
+                self.values.host_set[0][vr] && {
+                    let p = self.def.by_type[0][vr];
+                    matches!(self.def.variables[p].var.causality, Causality::Parameter)
+                }
+            })
+            .map(|vr| (vr, reals[vr]))
+            .collect();
+        set.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+        let parameters = if set.is_empty() {
+            "no parameter was set by the host".to_string()
+        } else {
+            let listed: Vec<String> = set
+                .iter()
+                .take(4)
+                .map(|&(vr, x)| format!("{} = {x:e}", name_of(vr)))
+                .collect();
+            format!(
+                "parameters set by the host, largest first: {}",
+                listed.join(", ")
+            )
+        };
+        let (output, t) = (name_of(vr), self.time);
+        self.fail(
+            func,
+            format_args!("output {output} = {value} is not finite at t = {t} s: the model's arithmetic overflowed for its present parameters and inputs ({parameters})"),
+        )
+    }
+
     /// Enters Fatal (after a panic or an unrecoverable model error).
     pub(crate) fn fatal(&mut self, func: &str, msg: impl Display) -> Status {
         self.logger
@@ -499,13 +560,16 @@ impl Instance {
     }
 
     /// Common checks of fmi2GetXXX; evaluates initial unknowns lazily in Initialization Mode.
+    #[inline]
     fn prepare_get(&mut self, func: &str, t: VarType, vrs: &[u32]) -> Result<(), Status> {
         self.check_state(func, mask::GET)?;
         let in_init = self.state == State::InitializationMode;
         // Outside Initialization Mode only the value references need checking: one pass
         // over the indices; the per-variable loop (which names the bad one) when it fails.
+        // A model with more than u32::MAX variables of a type only takes the loop below.
         let known = self.def.by_type[crate::description::type_slot(t)].len();
-        if in_init || !vrs.iter().all(|&vr| (vr as usize) < known) {
+        let known = u32::try_from(known).unwrap_or(u32::MAX);
+        if in_init || any_at_least(vrs, known) {
             for &vr in vrs {
                 let p = self.var_for(func, t, vr)?;
                 if in_init && !self.def.variables[p].gettable_in_init() {
@@ -521,12 +585,14 @@ impl Instance {
         }
         if in_init && self.init_dirty {
             match self.call_model(func, |m, v, l| m.evaluate_initial(v, l))? {
+                Ok(()) if !self.outputs_finite() => return Err(self.non_finite_output(func)),
                 Ok(()) => self.init_dirty = false,
                 Err(e) => return Err(self.fail(func, e)),
             }
         }
         if self.outputs_dirty && self.state == State::StepComplete {
             match self.call_model(func, |m, v, l| m.evaluate_outputs(v, l))? {
+                Ok(()) if !self.outputs_finite() => return Err(self.non_finite_output(func)),
                 Ok(()) => self.outputs_dirty = false,
                 Err(e) => return Err(self.fail(func, e)),
             }
@@ -638,6 +704,7 @@ impl Instance {
         match self.call_model(F, |m, v, l| m.exit_initialization(v, l)) {
             Err(s) => s,
             Ok(Err(e)) => self.fail(F, e),
+            Ok(Ok(())) if !self.outputs_finite() => self.non_finite_output(F),
             Ok(Ok(())) => {
                 self.state = State::StepComplete;
                 self.last_successful_time = self.time;
@@ -715,13 +782,35 @@ impl Instance {
         if let Err(s) = self.prepare_get(F, VarType::Real, vrs) {
             return s;
         }
-        for (o, &vr) in out.iter_mut().zip(vrs) {
-            *o = self.values.reals[vr as usize];
-        }
+        copy_from(&self.values.reals, vrs, out);
         if self.logger.calls_enabled() {
             self.log_call(format_args!("{F}(vr={vrs:?}) -> {:?}", &out[..vrs.len()]));
         }
+        // Model calls that leave a non-finite output fail (see `outputs_finite`), so only a
+        // read after such a failure (Error state, allowed for debugging) can meet one here.
+        if !out[..vrs.len()].iter().all(|x| x.is_finite()) {
+            return self.non_finite_read(F, vrs, out);
+        }
         Status::Ok
+    }
+
+    /// fmi2Warning for a read that returns a non-finite value, naming it; the values are
+    /// returned as they are (the state does not change).
+    #[cold]
+    #[inline(never)]
+    fn non_finite_read(&mut self, func: &str, vrs: &[u32], out: &[f64]) -> Status {
+        let (vr, x) = vrs
+            .iter()
+            .zip(out)
+            .find(|(_, x)| !x.is_finite())
+            .expect("called when a value is not finite");
+        let p = self.def.by_type[crate::description::type_slot(VarType::Real)][*vr as usize];
+        let name = self.def.variables[p].var.name.clone();
+        let state = self.state.name();
+        self.logger.warning(format_args!(
+            "{func}: variable \"{name}\" = {x} is not finite (state {state}: the values of a call that failed)"
+        ));
+        Status::Warning
     }
 
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Status {
@@ -732,9 +821,7 @@ impl Instance {
         if let Err(s) = self.prepare_get(F, VarType::Integer, vrs) {
             return s;
         }
-        for (o, &vr) in out.iter_mut().zip(vrs) {
-            *o = self.values.ints[vr as usize];
-        }
+        copy_from(&self.values.ints, vrs, out);
         Status::Ok
     }
 
@@ -746,9 +833,7 @@ impl Instance {
         if let Err(s) = self.prepare_get(F, VarType::Boolean, vrs) {
             return s;
         }
-        for (o, &vr) in out.iter_mut().zip(vrs) {
-            *o = self.values.bools[vr as usize];
-        }
+        copy_from(&self.values.bools, vrs, out);
         Status::Ok
     }
 
@@ -784,14 +869,20 @@ impl Instance {
     }
 
     /// Validates all (vr, value) pairs, then applies them (all or nothing).
-    fn set_generic<T: Copy + Display>(
+    ///
+    /// `check` is the full test of a value, with its messages. A quick pass over the
+    /// precomputed [`crate::description::SetCheck`]s (and [`SetValue::in_bounds`]) decides
+    /// whether every pair is accepted without a word (the usual case); only if not does
+    /// the per-pair loop run, which refuses or warns exactly as it always did, in pair
+    /// order. `apply` stores all values.
+    fn set_generic<T: SetValue>(
         &mut self,
         func: &str,
         t: VarType,
         vrs: &[u32],
         vals: &[T],
         check: impl Fn(&ResolvedVariable, T) -> Result<Option<String>, String>,
-        apply: impl Fn(&mut Values, u32, T),
+        apply: impl FnOnce(&mut Values, &[u32], &[T]),
     ) -> Status {
         if vals.len() < vrs.len() {
             return self.fail(func, "value array shorter than vr array");
@@ -799,27 +890,31 @@ impl Instance {
         if let Err(s) = self.check_state(func, mask::SET) {
             return s;
         }
-        let mut warning = false;
-        for (&vr, &x) in vrs.iter().zip(vals) {
-            let p = match self.var_for(func, t, vr) {
-                Ok(p) => p,
+        let vals = &vals[..vrs.len()];
+        let slot = crate::description::type_slot(t);
+        let phase = self.set_phase().bit();
+        let checks = &self.def.set_checks[slot];
+        let clean = vrs
+            .iter()
+            .zip(vals)
+            .all(|(&vr, &x)| match checks.get(vr as usize) {
+                Some(c) => c.phases & phase != 0 && x.in_bounds(c.lo, c.hi),
+                None => false,
+            });
+        let warning = if clean {
+            false
+        } else {
+            match self.check_pairs(func, t, vrs, vals, check) {
+                Ok(w) => w,
                 Err(s) => return s,
-            };
-            if let Err(s) = self.check_settable(func, p) {
-                return s;
             }
-            match check(&self.def.variables[p], x) {
-                Ok(None) => {}
-                Ok(Some(w)) => {
-                    warning = true;
-                    self.logger.warning(format_args!("{func}: {w}"));
-                }
-                Err(e) => return self.fail(func, e),
-            }
-        }
-        for (&vr, &x) in vrs.iter().zip(vals) {
-            apply(&mut self.values, vr, x);
-            self.values.mark_host_set(t, vr);
+        };
+        apply(&mut self.values, vrs, vals);
+        // A slice in registers, not `self.values.host_set[slot]` again per value (the
+        // stores could alias the Vec's own fields, so those were reloaded every time).
+        let host_set = &mut self.values.host_set[slot][..];
+        for &vr in vrs {
+            host_set[vr as usize] = true;
         }
         if self.state == State::InitializationMode {
             self.init_dirty = true;
@@ -828,7 +923,7 @@ impl Instance {
             self.outputs_dirty = true;
         }
         if self.logger.calls_enabled() {
-            let list: Vec<String> = vals[..vrs.len()].iter().map(|v| v.to_string()).collect();
+            let list: Vec<String> = vals.iter().map(|v| v.to_string()).collect();
             self.log_call(format_args!(
                 "{func}(vr={vrs:?}, value=[{}])",
                 list.join(", ")
@@ -839,6 +934,36 @@ impl Instance {
         } else {
             Status::Ok
         }
+    }
+
+    /// The full per-pair checks of [`Self::set_generic`], for a call the quick pass did not
+    /// accept: the first unknown value reference, variable not settable now, or refused
+    /// value fails the call with its message; values accepted with a warning log it.
+    /// Ok(whether a warning was logged).
+    #[cold]
+    #[inline(never)]
+    fn check_pairs<T: Copy>(
+        &mut self,
+        func: &str,
+        t: VarType,
+        vrs: &[u32],
+        vals: &[T],
+        check: impl Fn(&ResolvedVariable, T) -> Result<Option<String>, String>,
+    ) -> Result<bool, Status> {
+        let mut warning = false;
+        for (&vr, &x) in vrs.iter().zip(vals) {
+            let p = self.var_for(func, t, vr)?;
+            self.check_settable(func, p)?;
+            match check(&self.def.variables[p], x) {
+                Ok(None) => {}
+                Ok(Some(w)) => {
+                    warning = true;
+                    self.logger.warning(format_args!("{func}: {w}"));
+                }
+                Err(e) => return Err(self.fail(func, e)),
+            }
+        }
+        Ok(warning)
     }
 
     /// fmi2SetReal. Refuses NaN/inf, variables not settable in the current state, and
@@ -858,7 +983,7 @@ impl Instance {
                 }
                 range_check(r, x)
             },
-            |v, vr, x| v.reals[vr as usize] = x,
+            |v, vrs, xs| copy_to(&mut v.reals, vrs, xs),
         )
     }
 
@@ -869,7 +994,7 @@ impl Instance {
             vrs,
             vals,
             |r, x| range_check(r, x as f64),
-            |v, vr, x| v.ints[vr as usize] = x,
+            |v, vrs, xs| copy_to(&mut v.ints, vrs, xs),
         )
     }
 
@@ -880,7 +1005,7 @@ impl Instance {
             vrs,
             vals,
             |_, _| Ok(None),
-            |v, vr, x| v.bools[vr as usize] = x,
+            |v, vrs, xs| copy_to(&mut v.bools, vrs, xs),
         )
     }
 
@@ -894,7 +1019,11 @@ impl Instance {
             vrs,
             &idx,
             |_, _| Ok(None),
-            |v, vr, i| v.strings[vr as usize] = owned[i].clone(),
+            |v, vrs, idx| {
+                for (&vr, &i) in vrs.iter().zip(idx) {
+                    v.strings[vr as usize] = owned[i].clone();
+                }
+            },
         )
     }
 
@@ -942,6 +1071,12 @@ impl Instance {
         let out = match self.call_model(F, |m, v, l| m.do_step(tc, h, v, l)) {
             Ok(o) => o,
             Err(s) => return s,
+        };
+        let out = match out {
+            StepOutcome::Ok | StepOutcome::Warning(_) if !self.outputs_finite() => {
+                return self.non_finite_output(F)
+            }
+            out => out,
         };
         let status = match out {
             StepOutcome::Ok => {
@@ -1190,6 +1325,81 @@ fn range_check(r: &ResolvedVariable, x: f64) -> Result<Option<String>, String> {
         Err(msg)
     } else {
         Ok(Some(format!("{msg} (accepted)")))
+    }
+}
+
+/// A value fmi2SetXXX stores, with the quick form of its test against a variable's
+/// [`crate::description::SetCheck`] bounds: true when the full check passes without a
+/// warning (false sends the call through the full checks).
+trait SetValue: Copy + Display {
+    fn in_bounds(self, lo: f64, hi: f64) -> bool;
+}
+
+impl SetValue for f64 {
+    /// The bounds are finite, so NaN and +-inf fail too (refused as not finite).
+    #[inline]
+    fn in_bounds(self, lo: f64, hi: f64) -> bool {
+        lo <= self && self <= hi
+    }
+}
+
+impl SetValue for i32 {
+    #[inline]
+    fn in_bounds(self, lo: f64, hi: f64) -> bool {
+        lo <= f64::from(self) && f64::from(self) <= hi
+    }
+}
+
+impl SetValue for bool {
+    /// Booleans have no range.
+    #[inline]
+    fn in_bounds(self, _: f64, _: f64) -> bool {
+        true
+    }
+}
+
+impl SetValue for usize {
+    /// fmi2SetString passes indices into its own strings, which have no range.
+    #[inline]
+    fn in_bounds(self, _: f64, _: f64) -> bool {
+        true
+    }
+}
+
+/// Whether any of `vrs` is `>= known`, i.e. not a value reference of the model (the test
+/// fmi2GetReal makes on every call). Without an early exit and in u32 the compares are
+/// vectorized; from 8 value references on, whole blocks of 8 and then the last 8 (which
+/// overlap blocks already tested, harmless for "any") leave no value-by-value tail.
+#[inline]
+fn any_at_least(vrs: &[u32], known: u32) -> bool {
+    let over = |c: &[u32]| c.iter().fold(false, |u, &vr| u | (vr >= known));
+    let n = vrs.len();
+    if n < 8 {
+        return over(vrs);
+    }
+    vrs.chunks_exact(8).fold(false, |u, c| u | over(c)) | over(&vrs[n - 8..])
+}
+
+/// `out[i] = from[vrs[i]]` for value references [`Instance::prepare_get`] has checked
+/// (fmi2GetReal of all outputs runs every communication step). The index is clamped to
+/// the last element instead of bounds-checked: for a checked value reference the clamp
+/// changes nothing, and without a panic branch per value the loop is unrolled.
+#[inline]
+fn copy_from<T: Copy>(from: &[T], vrs: &[u32], out: &mut [T]) {
+    debug_assert!(vrs.iter().all(|&vr| (vr as usize) < from.len()));
+    let Some(last) = from.len().checked_sub(1) else {
+        return;
+    };
+    for (o, &vr) in out.iter_mut().zip(vrs) {
+        *o = from[(vr as usize).min(last)];
+    }
+}
+
+/// `to[vr] = x` for each pair: fmi2SetXXX's stores, through one slice.
+#[inline]
+fn copy_to<T: Copy>(to: &mut [T], vrs: &[u32], xs: &[T]) {
+    for (&vr, &x) in vrs.iter().zip(xs) {
+        to[vr as usize] = x;
     }
 }
 

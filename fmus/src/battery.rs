@@ -207,7 +207,15 @@ impl FmuModel for Battery {
         };
         let current = self.total_input_current(values);
         let terminal = battery.terminal_voltage(self.soc, current);
-        self.energy_j += terminal * current * h;
+        let energy_j = self.energy_j + terminal * current * h;
+        if !energy_j.is_finite() {
+            // An absurd step length (the fuzz run's h = f64::MAX) or absurd currents (the
+            // current inputs have no declared range: a battery is not asked what it can give).
+            return StepOutcome::Discard(format!(
+                "the drawn energy overflows ({energy_j} J) in a step of {h} s at a total current of {current} A (the sum of the current inputs) and {terminal} V; the state is kept at the start of the step: check the current inputs and the communication step"
+            ));
+        }
+        self.energy_j = energy_j;
         self.soc = battery.step(self.soc, current, h);
         self.previous_current_a = self.held_current_a;
         self.held_current_a = current;

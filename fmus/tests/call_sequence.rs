@@ -475,3 +475,215 @@ fn rotor_speeds_are_limited_by_the_selected_preset_not_the_default() {
         host.log()
     );
 }
+
+/// The controllers' measured-state and reference inputs have a declared range far beyond
+/// any flight. Beyond it (the long fuzz run found vy = -f64::MAX, q = 0.316: a rotation
+/// overflowed to NaN, a clamp bound became NaN, a panic inside the FMU, fmi2Fatal) the input
+/// is accepted with a warning and the sample is refused with fmi2Error naming it; at the
+/// ends of the range, one input at +max and another at -max, both laws initialise and step
+/// with finite outputs (nothing in the laws overflows there).
+#[test]
+fn controllers_refuse_inputs_beyond_their_range_and_saturate_within() {
+    const INPUTS: [&str; 19] = [
+        "x",
+        "y",
+        "z",
+        "qw",
+        "qx",
+        "qy",
+        "qz",
+        "vx",
+        "vy",
+        "vz",
+        "p",
+        "q",
+        "r",
+        "x_ref",
+        "y_ref",
+        "z_ref",
+        "phi_ref",
+        "theta_ref",
+        "psi_ref",
+    ];
+    let new_host = |six_motor: bool, law: &str| {
+        let mut host = if six_motor {
+            Host::new::<multirotor_fmus::SixMotorController>("six")
+        } else {
+            Host::new::<multirotor_fmus::QuadController>("quad")
+        };
+        assert_eq!(host.set_str("law", law), Status::Ok);
+        host
+    };
+    let limit = |host: &Host, name: &str| {
+        let var = &host.inst.definition().variable(name).unwrap().var;
+        let (min, max) = (var.min.unwrap(), var.max.unwrap());
+        assert!(min == -max && max >= 10.0, "{name}: [{min}, {max}]");
+        max
+    };
+    let mut checked = 0;
+    for law in ["cascaded", "thesis"] {
+        for six_motor in [false, true] {
+            for name in INPUTS {
+                for (value, q) in [(f64::MAX, 0.0), (-f64::MAX, 0.31640625)] {
+                    let mut host = new_host(six_motor, law);
+                    assert_eq!(host.set(name, value), Status::Warning, "{name}");
+                    if name != "q" {
+                        assert_eq!(host.set("q", q), Status::Ok);
+                    }
+                    let status = host.try_initialize();
+                    let message = host.last_error().unwrap_or_default();
+                    assert!(
+                        status == Status::Error
+                            && message.contains(&format!("input {name} = {value:e}"))
+                            && message.contains("outside"),
+                        "{} {law} {name} = {value}: {status:?} {:?}",
+                        host.id(),
+                        host.log()
+                    );
+                }
+            }
+            for (i, first) in INPUTS.iter().enumerate() {
+                for second in &INPUTS[i + 1..] {
+                    for sign in [1.0, -1.0] {
+                        let mut host = new_host(six_motor, law);
+                        let (a, b) = (sign * limit(&host, first), -sign * limit(&host, second));
+                        assert_eq!(host.set(first, a), Status::Ok);
+                        assert_eq!(host.set(second, b), Status::Ok);
+                        let status = host.try_initialize();
+                        assert_eq!(
+                            status,
+                            Status::Ok,
+                            "{first} = {a}, {second} = {b}: {:?}",
+                            host.log()
+                        );
+                        host.step(DT);
+                        let rotors = if six_motor { 6 } else { 4 };
+                        for k in 1..=rotors {
+                            for output in [format!("rotor_speed_ref_{k}"), format!("voltage_{k}")] {
+                                let value = host.get(&output);
+                                assert!(
+                                    value.is_finite() && value >= 0.0,
+                                    "{} {law} {first} = {a}, {second} = {b}: {output} = {value}",
+                                    host.id()
+                                );
+                            }
+                        }
+                        checked += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert_eq!(checked, 2 * 2 * 19 * 18);
+}
+
+/// A communication step of f64::MAX seconds (found by the long fuzz run: the battery then
+/// reported energy_drawn = -inf with fmi2OK) is discarded with its reason, the battery's
+/// state kept; a normal step afterwards continues from it.
+#[test]
+fn battery_discards_a_step_that_overflows_its_energy() {
+    let mut host = Host::new::<multirotor_fmus::Battery>("battery");
+    host.initialize();
+    assert_eq!(host.set("current_1", 2.0), Status::Ok);
+    host.step(0.1);
+    let energy = host.get("energy_drawn");
+    let charge = host.get("state_of_charge");
+    assert!(energy > 0.0 && energy.is_finite());
+    let t = host.inst.time();
+    assert_eq!(host.inst.do_step(t, f64::MAX, true), Status::Discard);
+    assert!(
+        host.log()
+            .iter()
+            .any(|(_, _, m)| m.contains("energy overflow") && m.contains("state is kept")),
+        "{:?}",
+        host.log()
+    );
+    assert_eq!(host.get("energy_drawn"), energy);
+    assert_eq!(host.get("state_of_charge"), charge);
+}
+
+/// Absurd but finite parameters can overflow a model's arithmetic (the long fuzz run: a Motor
+/// with back_emf_constant = f64::MAX, inductance 0 and the advance-ratio loss on reported
+/// current = NaN with fmi2OK). The FMI layer never returns a non-finite Real output with
+/// fmi2OK: the call fails with fmi2Error naming the output and the parameters the host set.
+#[test]
+fn a_non_finite_output_fails_the_call_and_names_the_host_parameters() {
+    let mut host = Host::new::<multirotor_fmus::Motor>("motor");
+    assert_eq!(host.set("back_emf_constant", f64::MAX), Status::Ok);
+    assert_eq!(host.set("inductance", 0.0), Status::Ok);
+    assert_eq!(host.set_bool("advance_ratio_enabled", true), Status::Ok);
+    let status = host.try_initialize();
+    let message = host.last_error().unwrap_or_default();
+    assert_eq!(status, Status::Error, "{:?}", host.log());
+    assert!(
+        message.contains("is not finite")
+            && message.contains("back_emf_constant = 1.7976931348623157e308"),
+        "{message}"
+    );
+    // Reading it afterwards (allowed in the Error state, for debugging) gives the value
+    // with fmi2Warning, never fmi2OK.
+    let vr = host.vr("current", VarType::Real);
+    let mut current = [0.0];
+    assert_eq!(host.inst.get_real(&[vr], &mut current), Status::Warning);
+    assert!(current[0].is_nan());
+    // The same motor with its preset's constant works.
+    let mut good = Host::new::<multirotor_fmus::Motor>("motor");
+    assert_eq!(good.set("inductance", 0.0), Status::Ok);
+    assert_eq!(good.set_bool("advance_ratio_enabled", true), Status::Ok);
+    good.initialize();
+    good.step(DT);
+    assert!(good.get("current").is_finite());
+}
+
+/// fmi2SetInteger, fmi2SetBoolean and fmi2SetString through the layer's quick pass: values in
+/// range are accepted, an Integer parameter outside its declared range is refused naming it
+/// (and nothing of the call applied), and fixed parameters cannot be set after
+/// initialisation, for each type.
+#[test]
+fn integer_boolean_and_string_sets_keep_their_checks() {
+    let mut host = Host::new::<multirotor_fmus::SixMotor>("plant");
+    let seed = host.vr("imu_seed", VarType::Integer);
+    let spin = host.vr("rotor_1_spin", VarType::Integer);
+    assert_eq!(host.inst.set_integer(&[seed, spin], &[7, -1]), Status::Ok);
+    assert_eq!(host.inst.set_integer(&[seed, spin], &[8, 2]), Status::Error);
+    let message = host.last_error().unwrap_or_default();
+    assert!(
+        message.contains("rotor_1_spin") && message.contains("outside [-1, 1]"),
+        "{message}"
+    );
+    // All or nothing: the seed of the refused call was not applied.
+    let mut ints = [0; 2];
+    assert_eq!(host.inst.get_integer(&[seed, spin], &mut ints), Status::Ok);
+    assert_eq!(ints, [7, -1]);
+    assert_eq!(host.inst.reset(), Status::Ok);
+    assert_eq!(host.inst.set_integer(&[seed], &[-1]), Status::Error);
+    assert!(host.last_error().unwrap_or_default().contains("imu_seed"));
+    assert_eq!(host.inst.reset(), Status::Ok);
+    assert_eq!(host.set_bool("rotor_drag_enabled", true), Status::Ok);
+    assert_eq!(host.set_str("preset", "six-motor"), Status::Ok);
+    host.initialize();
+    for name in ["imu_seed", "rotor_drag_enabled", "preset"] {
+        let status = match name {
+            "imu_seed" => host.inst.set_integer(&[seed], &[3]),
+            "rotor_drag_enabled" => host.set_bool(name, false),
+            _ => host.set_str(name, "thesis-six-motor"),
+        };
+        assert_eq!(status, Status::Error, "{name}");
+        assert_eq!(host.inst.reset(), Status::Ok);
+        host.initialize();
+    }
+    let messages: Vec<String> = host
+        .log()
+        .iter()
+        .filter(|(s, _, _)| *s == Status::Error)
+        .map(|(_, _, m)| m.clone())
+        .collect();
+    for name in ["imu_seed", "rotor_drag_enabled", "preset"] {
+        assert!(
+            messages
+                .iter()
+                .any(|m| m.contains(&format!("\"{name}\"")) && m.contains("cannot be set")),
+            "{name}: {messages:?}"
+        );
+    }
+}
