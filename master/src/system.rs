@@ -1156,6 +1156,9 @@ fn batches(
             Action::Set(i) => level[no + i] = level[inputs[i].source] + 1,
         }
     }
+    let output_comps: Vec<usize> = outputs.iter().map(|o| o.comp).collect();
+    let sources: Vec<usize> = inputs.iter().map(|i| i.source).collect();
+    delay_gets(&output_comps, &sources, plan, &mut level);
     let mut out: Vec<(usize, Batch)> = Vec::new();
     let mut index = std::collections::HashMap::new();
     for action in plan {
@@ -1202,6 +1205,47 @@ fn batches(
     // Stable: within a level, the order of first appearance in the plan.
     out.sort_by_key(|(l, _)| *l);
     out.into_iter().map(|(_, b)| b).collect()
+}
+
+/// Moves each get, where its consumers allow, to the level of a later get of the same
+/// component. A set makes a component's outputs stale, so a get between two sets of its
+/// component costs the FMU an evaluation of its outputs that the later get makes anyway (the
+/// six-motor mission read each motor's thrust after the axial airspeed was set and its
+/// current after the voltage was: two evaluations per motor and step instead of one). The
+/// values are the same: every input the output depends on is set below its own level, so
+/// the sets it moves past are of inputs it does not depend on; it stays below every set it
+/// feeds. Gets are placed from the highest level down, so each joins a get that is final.
+///
+/// `output_comps[o]`: the component of output `o`; `sources[i]`: the output input `i` is
+/// connected to; `level`: outputs' levels, then inputs'.
+fn delay_gets(output_comps: &[usize], sources: &[usize], plan: &[Action], level: &mut [usize]) {
+    let no = output_comps.len();
+    let mut latest = vec![usize::MAX; no];
+    for (i, &source) in sources.iter().enumerate() {
+        // A set is one above its source, so its level is at least 1.
+        latest[source] = latest[source].min(level[no + i] - 1);
+    }
+    let mut gets: Vec<usize> = plan
+        .iter()
+        .filter_map(|action| match *action {
+            Action::Get(o) => Some(o),
+            Action::Set(_) => None,
+        })
+        .collect();
+    gets.sort_by_key(|&o| std::cmp::Reverse(level[o]));
+    for k in 0..gets.len() {
+        let o = gets[k];
+        let later = gets
+            .iter()
+            .filter(|&&p| {
+                output_comps[p] == output_comps[o] && level[p] > level[o] && level[p] <= latest[o]
+            })
+            .map(|&p| level[p])
+            .max();
+        if let Some(target) = later {
+            level[o] = target;
+        }
+    }
 }
 
 /// Orders the gets and sets of a communication point; refuses algebraic loops.
@@ -1305,5 +1349,47 @@ fn plan(components: &[Component], outputs: &[OutSlot], inputs: &[InSlot]) -> Res
             .variable(var));
         }
         path.push(next);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{delay_gets, Action};
+
+    /// A motor-like component 1 with two outputs: A feeds through from an input set at level
+    /// 1, B from one set at level 3 (behind a controller, component 2). A moves to B's level
+    /// (one evaluation of component 1's outputs instead of two) unless a set it feeds needs
+    /// it earlier; gets of other components and gets already last stay.
+    #[test]
+    fn a_get_joins_the_later_get_of_its_component_when_its_consumers_allow() {
+        // Outputs: 0 = source (comp 0), 1 = A (comp 1), 2 = B (comp 1), 3 = controller (comp 2).
+        let output_comps = [0, 1, 1, 2];
+        // Inputs: 0 -> comp 1 (from 0), 1 -> comp 2 (from 0), 2 -> comp 1 (from 3),
+        // 3 -> elsewhere from A.
+        let plan = [
+            Action::Get(0),
+            Action::Set(0),
+            Action::Set(1),
+            Action::Get(1),
+            Action::Get(3),
+            Action::Set(2),
+            Action::Get(2),
+            Action::Set(3),
+        ];
+        // ASAP levels: outputs 0, A 2, B 4, controller 2; inputs 1, 1, 3, then A's consumer.
+        for (consumer_level, expected_a) in [(5, 4), (3, 2), (6, 4)] {
+            let sources = [0, 0, 3, 1];
+            let mut level = vec![0, 2, 4, 2, 1, 1, 3, consumer_level];
+            delay_gets(&output_comps, &sources, &plan, &mut level);
+            assert_eq!(
+                level,
+                vec![0, expected_a, 4, 2, 1, 1, 3, consumer_level],
+                "A's consumer at level {consumer_level}"
+            );
+        }
+        // Without a consumer A still joins B; nothing moves past the highest get.
+        let mut level = vec![0, 2, 4, 2, 1, 1, 3, 3];
+        delay_gets(&output_comps, &[0, 0, 3, 3], &plan, &mut level);
+        assert_eq!(level, vec![0, 4, 4, 2, 1, 1, 3, 3]);
     }
 }
