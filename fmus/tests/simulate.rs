@@ -13,12 +13,13 @@
 mod common;
 
 use common::{
-    fmu_path, input_schedule, model_ids, parse_tables, plant_inputs, real_outputs,
-    relative_difference, require_fmus_and_venv, run_python, scratch_dir, Start, Table,
+    fmu_path, input_schedule, model_ids, parse_tables, plant_inputs, plant_outputs_in_process,
+    real_outputs, relative_difference, require_fmus_and_venv, run_python, scratch_dir, Start,
+    Table,
 };
-use multirotor::dynamics::{Multirotor, PlantInputs, RigidBodyState, DEFAULT_MAX_STEP_S};
+use multirotor::dynamics::{Multirotor, RigidBodyState, DEFAULT_MAX_STEP_S};
 use multirotor::preset::SHIPPED_PRESETS;
-use multirotor::{imu, trim, Preset};
+use multirotor::{trim, Preset};
 use nalgebra::Vector3;
 use std::collections::HashMap;
 use std::sync::OnceLock;
@@ -433,56 +434,6 @@ fn battery_state_of_charge_falls_by_coulomb_counting() {
     assert!(error <= bound, "state of charge off by {error} (> {bound})");
 }
 
-/// The outputs the plant computes from a `Multirotor` after `samples` IMU samples.
-fn in_process_outputs(
-    vehicle: &Multirotor,
-    inputs: &PlantInputs,
-    samples: u64,
-) -> Vec<(&'static str, f64)> {
-    let s = &vehicle.state;
-    let (phi, theta, psi) = s.euler_angles();
-    let q = s.attitude.quaternion();
-    let vw = s.velocity_world_m_s();
-    let (b, w) = (s.velocity_body_m_s, s.angular_velocity_body_rad_s);
-    let e = vehicle.evaluate_now(inputs);
-    let reading = imu::read(
-        &vehicle.airframe.effects.imu_bias,
-        samples,
-        &e.specific_force_body_m_s2,
-        &w,
-    );
-    let a = e.angular_acceleration_rad_s2;
-    vec![
-        ("x", s.position_m.x),
-        ("y", s.position_m.y),
-        ("z", s.position_m.z),
-        ("phi", phi),
-        ("theta", theta),
-        ("psi", psi),
-        ("qw", q.w),
-        ("qx", q.i),
-        ("qy", q.j),
-        ("qz", q.k),
-        ("vx", vw.x),
-        ("vy", vw.y),
-        ("vz", vw.z),
-        ("u", b.x),
-        ("v", b.y),
-        ("w", b.z),
-        ("p", w.x),
-        ("q", w.y),
-        ("r", w.z),
-        ("ax", reading.accel_m_s2.x),
-        ("ay", reading.accel_m_s2.y),
-        ("az", reading.accel_m_s2.z),
-        ("p_dot", a.x),
-        ("q_dot", a.y),
-        ("r_dot", a.z),
-        ("airspeed", e.airspeed_body_m_s.norm()),
-        ("on_ground", if vehicle.on_ground { 1.0 } else { 0.0 }),
-    ]
-}
-
 #[test]
 fn fmpy_and_in_process_model_agree_step_for_step() {
     let Some(all) = results() else { return };
@@ -512,7 +463,7 @@ fn fmpy_and_in_process_model_agree_step_for_step() {
             }
             // Outputs after step n depend on the inputs then held (those of step n - 1).
             let inputs = plant_inputs(id, n.saturating_sub(1), rotors);
-            for (name, expected) in in_process_outputs(&model, &inputs, n as u64) {
+            for (name, expected) in plant_outputs_in_process(&model, &inputs, n as u64) {
                 let k = t.columns.iter().position(|c| c == name).unwrap();
                 let got = t.rows[n][k];
                 let d = relative_difference(got, expected);

@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{inputs_at, plant_inputs, relative_difference, Host};
+use common::{inputs_at, plant_inputs, plant_outputs_in_process, relative_difference, Host};
 use multirotor::dynamics::DEFAULT_MAX_STEP_S;
 use multirotor::dynamics::{substep_count, Multirotor, RigidBodyState};
 use multirotor::motor::MotorState;
@@ -72,27 +72,17 @@ fn plant<M: fmi_export::FmuModel>(id: &str, preset: &str, rotors: usize) {
         let h = step_size(n);
         set_inputs(&mut host, id, n);
         host.step(h);
-        model.advance(&plant_inputs(id, n, rotors), h, DEFAULT_MAX_STEP_S);
+        let inputs = plant_inputs(id, n, rotors);
+        model.advance(&inputs, h, DEFAULT_MAX_STEP_S);
         time += h;
         worst.compare("time", n, host.inst.time(), time);
-        let s = &model.state;
-        let (phi, theta, psi) = s.euler_angles();
-        let vw = s.velocity_world_m_s();
-        let w = s.angular_velocity_body_rad_s;
-        for (name, core) in [
-            ("x", s.position_m.x),
-            ("y", s.position_m.y),
-            ("z", s.position_m.z),
-            ("phi", phi),
-            ("theta", theta),
-            ("psi", psi),
-            ("vx", vw.x),
-            ("vy", vw.y),
-            ("vz", vw.z),
-            ("p", w.x),
-            ("q", w.y),
-            ("r", w.z),
-        ] {
+        const COMPARED: [&str; 12] = [
+            "x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "p", "q", "r",
+        ];
+        for (name, core) in plant_outputs_in_process(&model, &inputs, n as u64)
+            .into_iter()
+            .filter(|(name, _)| COMPARED.contains(name))
+        {
             worst.compare(name, n, host.get(name), core);
         }
     }

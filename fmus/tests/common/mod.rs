@@ -619,3 +619,55 @@ pub fn plant_inputs(id: &str, n: usize, rotors: usize) -> multirotor::dynamics::
     }
     inputs
 }
+
+/// The outputs the plant FMU computes from a `Multirotor` after `samples` IMU samples, by
+/// name. Written out here rather than taken from the FMU's code, so that a test comparing the
+/// two checks the FMU's mapping of the state to its outputs too.
+pub fn plant_outputs_in_process(
+    vehicle: &multirotor::dynamics::Multirotor,
+    inputs: &multirotor::dynamics::PlantInputs,
+    samples: u64,
+) -> Vec<(&'static str, f64)> {
+    let s = &vehicle.state;
+    let (phi, theta, psi) = s.euler_angles();
+    let q = s.attitude.quaternion();
+    let vw = s.velocity_world_m_s();
+    let (b, w) = (s.velocity_body_m_s, s.angular_velocity_body_rad_s);
+    let e = vehicle.evaluate_now(inputs);
+    let reading = multirotor::imu::read(
+        &vehicle.airframe.effects.imu_bias,
+        samples,
+        &e.specific_force_body_m_s2,
+        &w,
+    );
+    let a = e.angular_acceleration_rad_s2;
+    vec![
+        ("x", s.position_m.x),
+        ("y", s.position_m.y),
+        ("z", s.position_m.z),
+        ("phi", phi),
+        ("theta", theta),
+        ("psi", psi),
+        ("qw", q.w),
+        ("qx", q.i),
+        ("qy", q.j),
+        ("qz", q.k),
+        ("vx", vw.x),
+        ("vy", vw.y),
+        ("vz", vw.z),
+        ("u", b.x),
+        ("v", b.y),
+        ("w", b.z),
+        ("p", w.x),
+        ("q", w.y),
+        ("r", w.z),
+        ("ax", reading.accel_m_s2.x),
+        ("ay", reading.accel_m_s2.y),
+        ("az", reading.accel_m_s2.z),
+        ("p_dot", a.x),
+        ("q_dot", a.y),
+        ("r_dot", a.z),
+        ("airspeed", e.airspeed_body_m_s.norm()),
+        ("on_ground", if vehicle.on_ground { 1.0 } else { 0.0 }),
+    ]
+}
