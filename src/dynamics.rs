@@ -72,7 +72,9 @@ impl RigidBodyState {
         self.attitude.euler_angles()
     }
 
-    fn to_array(self) -> [f64; 13] {
+    /// The 13 components in the order position, quaternion (w, i, j, k), body velocity, body
+    /// rate: the integrator's state vector and the plant FMU's saved state.
+    pub fn to_array(self) -> [f64; 13] {
         let q = self.attitude.quaternion();
         let (p, v, w) = (
             self.position_m,
@@ -86,9 +88,18 @@ impl RigidBodyState {
 
     /// Builds a state from raw components; the quaternion is normalised.
     fn from_array(a: &[f64; 13]) -> Self {
+        let mut state = Self::from_array_as_is(a);
+        state.attitude = UnitQuaternion::from_quaternion(*state.attitude.quaternion());
+        state
+    }
+
+    /// [`RigidBodyState::to_array`]'s inverse with the quaternion taken as it is (not
+    /// renormalised): a saved state restored this way continues bit for bit. The caller
+    /// checks that the quaternion has unit length.
+    pub fn from_array_as_is(a: &[f64; 13]) -> Self {
         RigidBodyState {
             position_m: Vector3::new(a[0], a[1], a[2]),
-            attitude: UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            attitude: UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(
                 a[3], a[4], a[5], a[6],
             )),
             velocity_body_m_s: Vector3::new(a[7], a[8], a[9]),

@@ -588,25 +588,11 @@ impl<A: AirframeChoice> FmuModel for Plant<A> {
         writer.bool(self.vehicle.is_some());
         if let Some(vehicle) = &self.vehicle {
             writer.str(&self.preset_toml);
-            let s = &vehicle.state;
-            let q = s.attitude.quaternion();
-            writer.f64s(&[
-                s.position_m.x,
-                s.position_m.y,
-                s.position_m.z,
-                q.w,
-                q.i,
-                q.j,
-                q.k,
-                s.velocity_body_m_s.x,
-                s.velocity_body_m_s.y,
-                s.velocity_body_m_s.z,
-                s.angular_velocity_body_rad_s.x,
-                s.angular_velocity_body_rad_s.y,
-                s.angular_velocity_body_rad_s.z,
-                vehicle.time_s,
-                self.max_step_s,
-            ]);
+            let mut numbers = [0.0; 15];
+            numbers[..13].copy_from_slice(&vehicle.state.to_array());
+            numbers[13] = vehicle.time_s;
+            numbers[14] = self.max_step_s;
+            writer.f64s(&numbers);
             writer.bool(vehicle.on_ground);
             let inputs = &self.inputs;
             writer.f64s(&inputs.rotor_speeds_rad_s);
@@ -640,13 +626,9 @@ impl<A: AirframeChoice> FmuModel for Plant<A> {
                         .into(),
                 );
             }
-            let state = RigidBodyState {
-                position_m: Vector3::new(a[0], a[1], a[2]),
-                // Not renormalised: a restored state must continue bit for bit.
-                attitude: UnitQuaternion::new_unchecked(quaternion),
-                velocity_body_m_s: Vector3::new(a[7], a[8], a[9]),
-                angular_velocity_body_rad_s: Vector3::new(a[10], a[11], a[12]),
-            };
+            // Not renormalised: a restored state must continue bit for bit.
+            let state =
+                RigidBodyState::from_array_as_is(a[..13].try_into().expect("13 of the 15 numbers"));
             if self.vehicle.is_none() || preset_toml != self.preset_toml {
                 let preset = Preset::from_toml_str(&preset_toml, "serialized FMU state")
                     .map_err(|e| e.to_string())?;
