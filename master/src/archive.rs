@@ -227,16 +227,9 @@ pub fn extract_reusing(
                     && f.size == new.size
                     && f.compressed == new.compressed
             });
-            if let Some(earlier) = earlier {
-                if earlier.size > cap {
-                    return Err(refuse(
-                        &shown,
-                        &format!(
-                            "it inflates to more than {cap} bytes (its header said {}): a zip bomb",
-                            earlier.size
-                        ),
-                    ));
-                }
+            // An entry over the limit is left to the inflate loop below, which refuses it with
+            // the same message (the same size: the headers matched).
+            if let Some(earlier) = earlier.filter(|f| f.size <= cap) {
                 if copy_new(&earlier.path, &target, earlier.size) {
                     total += earlier.size;
                     continue;
