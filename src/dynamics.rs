@@ -62,6 +62,25 @@ impl RigidBodyState {
         }
     }
 
+    /// The state a controller rebuilds from a plant's outputs (position, attitude quaternion,
+    /// world velocity, body rates): the quaternion renormalised, the body velocity rotated
+    /// back from the world one. The controller FMU and [`crate::simulation::MasterOrderLoop`]
+    /// both take it from here, so that the in-process loop matches the master bit for bit.
+    pub fn from_measured(
+        position_m: Vector3<f64>,
+        attitude: nalgebra::Quaternion<f64>,
+        velocity_world_m_s: Vector3<f64>,
+        angular_velocity_body_rad_s: Vector3<f64>,
+    ) -> Self {
+        let attitude = UnitQuaternion::from_quaternion(attitude);
+        RigidBodyState {
+            position_m,
+            attitude,
+            velocity_body_m_s: attitude.inverse() * velocity_world_m_s,
+            angular_velocity_body_rad_s,
+        }
+    }
+
     /// Velocity in the world frame (m/s).
     pub fn velocity_world_m_s(&self) -> Vector3<f64> {
         self.attitude * self.velocity_body_m_s

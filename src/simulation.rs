@@ -512,13 +512,12 @@ impl MasterOrderLoop {
     /// The state as the controller FMU reconstructs it from the plant FMU's outputs.
     pub fn measured_state(&self) -> RigidBodyState {
         let s = &self.plant.state;
-        let attitude = nalgebra::UnitQuaternion::from_quaternion(*s.attitude.quaternion());
-        RigidBodyState {
-            position_m: s.position_m,
-            attitude,
-            velocity_body_m_s: attitude.inverse() * s.velocity_world_m_s(),
-            angular_velocity_body_rad_s: s.angular_velocity_body_rad_s,
-        }
+        RigidBodyState::from_measured(
+            s.position_m,
+            *s.attitude.quaternion(),
+            s.velocity_world_m_s(),
+            s.angular_velocity_body_rad_s,
+        )
     }
 
     /// One communication step from the present point with the reference output there.

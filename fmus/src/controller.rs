@@ -26,7 +26,7 @@ use multirotor::control::{
 use multirotor::dynamics::RigidBodyState;
 use multirotor::motor::DcMotor;
 use multirotor::{trim, Preset};
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{Quaternion, Vector3};
 use std::marker::PhantomData;
 
 /// Which thesis law the airframe uses.
@@ -307,13 +307,12 @@ impl<A: ControllerChoice> ControllerModel<A> {
                 v[3], v[4], v[5], v[6]
             ));
         }
-        let attitude = UnitQuaternion::from_quaternion(quaternion);
-        Ok(RigidBodyState {
-            position_m: Vector3::new(v[0], v[1], v[2]),
-            attitude,
-            velocity_body_m_s: attitude.inverse() * Vector3::new(v[7], v[8], v[9]),
-            angular_velocity_body_rad_s: Vector3::new(v[10], v[11], v[12]),
-        })
+        Ok(RigidBodyState::from_measured(
+            Vector3::new(v[0], v[1], v[2]),
+            quaternion,
+            Vector3::new(v[7], v[8], v[9]),
+            Vector3::new(v[10], v[11], v[12]),
+        ))
     }
 
     fn reference(inputs: &[f64; SAMPLE_INPUTS]) -> Reference {
