@@ -158,6 +158,9 @@ pub struct DcMotor {
     pub load: PropellerLoad,
 }
 
+/// RK4 sub-steps per millisecond of the Motor FMU (and of the in-process loop that mirrors it).
+pub const RK4_SUBSTEPS_PER_MS: usize = 4;
+
 impl DcMotor {
     pub fn new(parameters: MotorParameters, load: PropellerLoad) -> Result<Self, ModelError> {
         parameters.validate()?;
@@ -272,6 +275,18 @@ impl DcMotor {
             rotor_speed_rad_s: speed_rate,
             current_a: current_rate,
         }
+    }
+
+    /// The longest RK4 sub-step the Motor FMU takes (s): [`RK4_SUBSTEPS_PER_MS`] per
+    /// millisecond, and no longer than the electrical time constant `L/R` (RK4 is stable for
+    /// steps below 2.78 time constants, and `L/R` can be far shorter than the mechanical one).
+    pub fn max_rk4_step_s(&self) -> f64 {
+        let p = &self.parameters;
+        let mut max_step = 1e-3 / RK4_SUBSTEPS_PER_MS as f64;
+        if p.inductance_h > 0.0 {
+            max_step = max_step.min(p.inductance_h / p.resistance_ohm);
+        }
+        max_step
     }
 
     /// Advances the state by `dt` with `substeps` classical Runge-Kutta steps at a constant

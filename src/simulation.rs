@@ -393,9 +393,6 @@ pub fn log_to_csv(log: &[LogRecord], rotors: usize) -> String {
 /// allocation plans with follow the sag within a step response.
 pub const SUPPLY_FILTER_TIME_CONSTANT_S: f64 = 0.05;
 
-/// RK4 step limit of the Motor FMU (s): 4 sub-steps per millisecond.
-pub const MOTOR_MAX_STEP_S: f64 = 1e-3 / 4.0;
-
 /// The closed loop of a shipped system (controller, one motor per rotor, battery, plant, each
 /// a separate FMU) computed in process with exactly the sample-and-hold ordering of the
 /// co-simulation master (`cosim`, Gauss-Seidel over the feedthrough, then `fmi2DoStep` on
@@ -532,7 +529,6 @@ impl MasterOrderLoop {
         crate::control::speeds_to_voltages_into(&self.motors, &references, &mut self.voltages);
         // The plant clamps its rotor speed inputs to [0, max_speed].
         let max_speed = self.plant.airframe.rotors[0].max_speed_rad_s;
-        let substeps = crate::dynamics::substep_count(h, MOTOR_MAX_STEP_S);
         let mut total_current = 0.0;
         for (((motor, state), &voltage), speed) in self
             .motors
@@ -543,6 +539,8 @@ impl MasterOrderLoop {
         {
             total_current += motor.outputs(state, voltage, supply, 0.0).current_a;
             *speed = state.rotor_speed_rad_s.clamp(0.0, max_speed);
+            // The Motor FMU's sub-steps.
+            let substeps = crate::dynamics::substep_count(h, motor.max_rk4_step_s());
             motor.step(state, voltage, supply, h, substeps);
         }
         self.filtered_supply_v += (1.0 - (-h / self.supply_filter_time_constant_s).exp())

@@ -129,7 +129,6 @@ pub struct Motor {
     resource_dir: Option<std::path::PathBuf>,
     motor: Option<DcMotor>,
     state: MotorState,
-    substeps_per_ms: usize,
     /// The commanded voltage of the last step was clamped (a warning is logged once per
     /// episode, as the plant does for rotor speeds). Not part of the FMU state: it only
     /// decides whether a warning is repeated.
@@ -353,7 +352,6 @@ impl FmuModel for Motor {
             resource_dir: ctx.resource_dir.map(|p| p.to_path_buf()),
             motor: None,
             state: MotorState::default(),
-            substeps_per_ms: 4,
             clamping: false,
         })
     }
@@ -413,13 +411,7 @@ impl FmuModel for Motor {
             _ => {}
         }
         let before = self.state;
-        // The electrical time constant L/R can be far shorter than the mechanical one: take
-        // enough sub-steps for both (RK4 is stable for h < 2.78 tau).
-        let mut max_step = 1e-3 / self.substeps_per_ms as f64;
-        if motor.parameters.inductance_h > 0.0 {
-            let electrical_tau = motor.parameters.inductance_h / motor.parameters.resistance_ohm;
-            max_step = max_step.min(electrical_tau);
-        }
+        let max_step = motor.max_rk4_step_s();
         if let Some(why) = crate::too_many_substeps(h, max_step) {
             return StepOutcome::Discard(why);
         }

@@ -112,12 +112,9 @@ fn motor_with_changing_steps_follows_the_physics_core() {
     let preset = Preset::shipped("syma-x5c").unwrap();
     let vehicle = preset.build().unwrap();
     let motor = trim::motor_for_rotor(&vehicle, 0).unwrap();
-    // The FMU's sub-step bound (4 per ms, and no longer than L/R): the in-process motor takes
-    // the same number of RK4 sub-steps of each communication step.
-    let mut max_step: f64 = 1e-3 / 4.0;
-    if motor.parameters.inductance_h > 0.0 {
-        max_step = max_step.min(motor.parameters.inductance_h / motor.parameters.resistance_ohm);
-    }
+    // The FMU's sub-step bound: the in-process motor takes the same number of RK4 sub-steps
+    // of each communication step.
+    let max_step = motor.max_rk4_step_s();
     let mut state = MotorState {
         rotor_speed_rad_s: 0.0,
         current_a: if motor.parameters.inductance_h > 0.0 {
