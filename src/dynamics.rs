@@ -326,16 +326,8 @@ impl Multirotor {
         self.on_ground = true;
     }
 
-    /// One classical RK4 step of `h` seconds, with the floor constraint.
-    pub fn rk4_step(&mut self, inputs: &PlantInputs, h: f64) {
-        let mut loads = std::mem::take(&mut self.loads);
-        self.airframe
-            .rotor_loads_into(&inputs.rotor_speeds_rad_s, &mut loads);
-        self.rk4_step_loaded(inputs, &loads, h);
-        self.loads = loads;
-    }
-
-    /// [`Multirotor::rk4_step`] with the rotor terms `loads` of `inputs`' speeds.
+    /// One classical RK4 step of `h` seconds, with the floor constraint, with the rotor terms
+    /// `loads` of `inputs`' speeds.
     fn rk4_step_loaded(&mut self, inputs: &PlantInputs, loads: &RotorLoads, h: f64) {
         // The right-hand side at the present state: the lift-off test on the floor and the
         // first stage both need it (one evaluation, not two).

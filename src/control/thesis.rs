@@ -388,7 +388,7 @@ impl Controller for ThesisSixMotorController {
     fn update(&mut self, _dt_s: f64, state: &RigidBodyState, reference: &Reference) -> Vec<f64> {
         let (demand, pitch_reference) = self.demand(state, reference);
         self.last_pitch_reference_rad = pitch_reference;
-        self.allocator.allocate_prioritised(&demand).speeds()
+        self.allocator.allocate_prioritised(&demand).into_speeds()
     }
 
     fn reset(&mut self) {
