@@ -220,9 +220,7 @@ pub fn thrust_to_weight_at(vehicle: &Vehicle, voltage_v: f64) -> Result<f64, Mod
 /// point of `v = OCV(1) - R_int * sum_i i_i(v)` (a contraction: the current grows slowly
 /// with the voltage).
 pub fn full_throttle_terminal_voltage(vehicle: &Vehicle) -> Result<f64, ModelError> {
-    let motors = (0..vehicle.airframe.rotor_count())
-        .map(|i| trim::motor_for_rotor(vehicle, i))
-        .collect::<Result<Vec<_>, _>>()?;
+    let motors = trim::motors_for_rotors(vehicle)?;
     let open_circuit = vehicle.battery.open_circuit_voltage(1.0);
     let mut voltage = open_circuit;
     for _ in 0..200 {

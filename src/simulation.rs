@@ -146,9 +146,7 @@ impl ClosedLoop {
         crate::error::require_positive("simulation.control_period_s", config.control_period_s)?;
         let airframe = vehicle.airframe.clone();
         let n = airframe.rotor_count();
-        let motors = (0..n)
-            .map(|i| crate::trim::motor_for_rotor(vehicle, i))
-            .collect::<Result<Vec<_>, _>>()?;
+        let motors = crate::trim::motors_for_rotors(vehicle)?;
         let plant = Multirotor::new(airframe, initial);
         let airborne = !plant.on_ground;
         let start_speeds = if airborne {
@@ -446,9 +444,7 @@ impl MasterOrderLoop {
     ) -> Result<MasterOrderLoop, ModelError> {
         crate::error::require_positive("simulation.step_s", step_s)?;
         let n = vehicle.airframe.rotor_count();
-        let motors = (0..n)
-            .map(|i| crate::trim::motor_for_rotor(vehicle, i))
-            .collect::<Result<Vec<_>, _>>()?;
+        let motors = crate::trim::motors_for_rotors(vehicle)?;
         let state_of_charge = vehicle.battery.parameters.initial_state_of_charge;
         let motor_states = motors
             .iter()

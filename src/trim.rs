@@ -35,6 +35,13 @@ pub struct HoverTrim {
 /// at about 20 % remaining to protect the cell).
 pub const USABLE_CHARGE_FRACTION: f64 = 0.8;
 
+/// One DC motor per rotor of a vehicle, in rotor order ([`motor_for_rotor`] of each).
+pub fn motors_for_rotors(vehicle: &Vehicle) -> Result<Vec<DcMotor>, ModelError> {
+    (0..vehicle.airframe.rotor_count())
+        .map(|i| motor_for_rotor(vehicle, i))
+        .collect()
+}
+
 /// A DC motor for rotor `index` of a vehicle.
 pub fn motor_for_rotor(vehicle: &Vehicle, index: usize) -> Result<DcMotor, ModelError> {
     let rotor = &vehicle.airframe.rotors[index];

@@ -175,10 +175,7 @@ impl Configuration {
                 A::ROTOR_COUNT
             ));
         }
-        let motors = (0..A::ROTOR_COUNT)
-            .map(|i| trim::motor_for_rotor(&vehicle, i))
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(|e| e.to_string())?;
+        let motors = trim::motors_for_rotors(&vehicle).map_err(|e| e.to_string())?;
         let controller: Box<dyn Controller + Send> = match self.law.as_str() {
             "cascaded" => {
                 let mut gains = CascadedGains::default();
