@@ -124,47 +124,9 @@ unsafe fn opt_str<'a>(p: *const c_char) -> Option<Result<&'a str, ()>> {
 
 /// The addresses of the instances `fmi2Instantiate` returned and `fmi2FreeInstance` has not
 /// freed. A pointer is dereferenced only if it is in this set: a call on a freed or wild
-/// pointer then returns fmi2Error instead of reading freed memory (the magic number alone
-/// would be read from memory the instance no longer owns). An uncontended read lock is a
-/// few atomic operations, small beside the 1 us doStep budget (`cargo bench --bench
-/// fmi_step`).
-static LIVE_INSTANCES: RwLock<Option<HashSet<usize, AddressHash>>> = RwLock::new(None);
-
-/// Hash of an instance address for [`LIVE_INSTANCES`]: the set is looked up on every call
-/// (3 per set+doStep+get), and std's SipHash took ~140 instructions per lookup (5.7 k per
-/// communication step of the six-motor mission). The keys are our own heap addresses, not
-/// attacker-chosen, so a fast mix is enough: one 64x64->128 multiply by an odd constant,
-/// folded, spreads the aligned low bits over the whole word.
-#[derive(Default, Clone, Copy)]
-struct AddressHash;
-
-#[derive(Default)]
-struct AddressHasher(u64);
-
-impl std::hash::BuildHasher for AddressHash {
-    type Hasher = AddressHasher;
-    fn build_hasher(&self) -> AddressHasher {
-        AddressHasher(0)
-    }
-}
-
-impl std::hash::Hasher for AddressHasher {
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.write_u64(u64::from(b));
-        }
-    }
-    fn write_u64(&mut self, value: u64) {
-        let product = u128::from(self.0 ^ value) * 0x9E37_79B9_7F4A_7C15;
-        self.0 = (product as u64) ^ ((product >> 64) as u64);
-    }
-    fn write_usize(&mut self, value: usize) {
-        self.write_u64(value as u64);
-    }
-    fn finish(&self) -> u64 {
-        self.0
-    }
-}
+/// pointer then returns fmi2Error without reading the memory behind it. The calls of a step
+/// rarely get here: [`RECENTLY_LIVE`] answers them first (`cargo bench --bench fmi_step`).
+static LIVE_INSTANCES: RwLock<Option<HashSet<usize>>> = RwLock::new(None);
 
 /// Addresses [`is_live`] recently found in [`LIVE_INSTANCES`], so that the calls of a
 /// communication step (set, doStep, get on each of a few instances) do not each take the
@@ -182,8 +144,7 @@ static RECENTLY_LIVE: [AtomicUsize; 8] = [const { AtomicUsize::new(0) }; 8];
 
 fn register_instance(c: fmi2Component) {
     let mut live = LIVE_INSTANCES.write().unwrap_or_else(|e| e.into_inner());
-    live.get_or_insert_with(|| HashSet::with_hasher(AddressHash))
-        .insert(c as usize);
+    live.get_or_insert_with(HashSet::new).insert(c as usize);
 }
 
 /// Removes `c` from the live set; false if it was not live (freed already, or never ours).
@@ -245,9 +206,6 @@ unsafe fn with_instance(
         return ERR;
     }
     let inst = c as *mut Instance;
-    if !(*inst).magic_ok() {
-        return ERR;
-    }
     match catch_unwind(AssertUnwindSafe(|| f(&mut *inst))) {
         Ok(s) => s as fmi2Status,
         // Logging the panic formats the payload and calls the host's logger: that can panic
@@ -398,14 +356,10 @@ pub unsafe fn free_instance(c: fmi2Component) {
             return;
         }
         let inst = c as *mut Instance;
-        if !(*inst).magic_ok() {
-            return;
-        }
         (*inst).log_call(format_args!("fmi2FreeInstance()"));
         for p in std::mem::take(&mut (*inst).live_states) {
             drop(Box::from_raw(p as *mut FmuState));
         }
-        (*inst).clear_magic();
         drop(Box::from_raw(inst));
     }));
 }

@@ -147,7 +147,6 @@ pub fn time_tolerance(t: f64) -> f64 {
 /// One FMU instance. The C ABI wraps exactly these methods; they can also be called
 /// directly from Rust (tests, tools).
 pub struct Instance {
-    magic: u64,
     def: Arc<ModelDefinition>,
     construct: Constructor,
     model: Box<dyn DynModel>,
@@ -175,8 +174,6 @@ pub struct Instance {
     /// Scratch buffer for model state bytes.
     scratch: Vec<u8>,
 }
-
-pub(crate) const INSTANCE_MAGIC: u64 = 0x464d_4932_5253_5431; // "FMI2RST1"
 
 fn panic_text(p: &(dyn Any + Send)) -> String {
     if let Some(s) = p.downcast_ref::<&str>() {
@@ -313,7 +310,6 @@ impl Instance {
         };
         let values = Values::from_start(def.clone());
         let mut inst = Instance {
-            magic: INSTANCE_MAGIC,
             def,
             construct,
             model,
@@ -346,13 +342,6 @@ impl Instance {
             ));
         }
         Ok(inst)
-    }
-
-    pub(crate) fn magic_ok(&self) -> bool {
-        self.magic == INSTANCE_MAGIC
-    }
-    pub(crate) fn clear_magic(&mut self) {
-        self.magic = 0;
     }
 
     pub fn definition(&self) -> &ModelDefinition {
@@ -419,9 +408,12 @@ impl Instance {
     #[inline(never)]
     fn non_finite_output(&mut self, func: &str) -> Status {
         let reals = &self.values.reals;
-        let name_of = |vr: usize| {
-            let p = self.def.by_type[crate::description::type_slot(VarType::Real)][vr];
-            self.def.variables[p].var.name.clone()
+        let variable = |vr: usize| {
+            &self
+                .def
+                .lookup(VarType::Real, vr as u32)
+                .expect("a Real value reference")
+                .var
         };
         let (vr, value) = self
             .def
@@ -433,10 +425,8 @@ impl Instance {
             .expect("called when an output is not finite");
         let mut set: Vec<(usize, f64)> = (0..reals.len())
             .filter(|&vr| {
-                self.values.host_set[0][vr] && {
-                    let p = self.def.by_type[0][vr];
-                    matches!(self.def.variables[p].var.causality, Causality::Parameter)
-                }
+                self.values.host_set[crate::description::type_slot(VarType::Real)][vr]
+                    && matches!(variable(vr).causality, Causality::Parameter)
             })
             .map(|vr| (vr, reals[vr]))
             .collect();
@@ -447,14 +437,14 @@ impl Instance {
             let listed: Vec<String> = set
                 .iter()
                 .take(4)
-                .map(|&(vr, x)| format!("{} = {x:e}", name_of(vr)))
+                .map(|&(vr, x)| format!("{} = {x:e}", variable(vr).name))
                 .collect();
             format!(
                 "parameters set by the host, largest first: {}",
                 listed.join(", ")
             )
         };
-        let (output, t) = (name_of(vr), self.time);
+        let (output, t) = (variable(vr).name.clone(), self.time);
         self.fail(
             func,
             format_args!("output {output} = {value} is not finite at t = {t} s: the model's arithmetic overflowed for its present parameters and inputs ({parameters})"),
@@ -567,7 +557,7 @@ impl Instance {
         // Outside Initialization Mode only the value references need checking: one pass
         // over the indices; the per-variable loop (which names the bad one) when it fails.
         // A model with more than u32::MAX variables of a type only takes the loop below.
-        let known = self.def.by_type[crate::description::type_slot(t)].len();
+        let known = self.def.count(t);
         let known = u32::try_from(known).unwrap_or(u32::MAX);
         if in_init || any_at_least(vrs, known) {
             for &vr in vrs {
@@ -804,8 +794,13 @@ impl Instance {
             .zip(out)
             .find(|(_, x)| !x.is_finite())
             .expect("called when a value is not finite");
-        let p = self.def.by_type[crate::description::type_slot(VarType::Real)][*vr as usize];
-        let name = self.def.variables[p].var.name.clone();
+        let name = self
+            .def
+            .lookup(VarType::Real, *vr)
+            .expect("a Real value reference")
+            .var
+            .name
+            .clone();
         let state = self.state.name();
         self.logger.warning(format_args!(
             "{func}: variable \"{name}\" = {x} is not finite (state {state}: the values of a call that failed)"

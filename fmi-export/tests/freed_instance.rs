@@ -62,8 +62,8 @@ fn calls_on_a_freed_or_wild_instance_return_error() {
         assert_eq!(fmi2EnterInitializationMode(c), OK);
         assert_eq!(fmi2ExitInitializationMode(c), OK);
         assert_eq!(fmi2DoStep(c, 0.0, 0.01, FMI2_TRUE), OK);
-        // A byte copy of a live instance passes every check of the bytes (the magic number
-        // included) but is not an instance the library returned: refused, and not written.
+        // A byte copy of a live instance would pass any check of its bytes, but it is not an
+        // instance the library returned: refused, and not written.
         let words = std::mem::size_of::<fmi_export::Instance>().div_ceil(8);
         let mut copy = vec![0u64; words];
         std::ptr::copy_nonoverlapping(c as *const u64, copy.as_mut_ptr(), words);
@@ -74,8 +74,8 @@ fn calls_on_a_freed_or_wild_instance_return_error() {
         fmi2FreeInstance(forged);
         assert_eq!(copy, before, "the forged instance was freed");
         fmi2FreeInstance(c);
-        // The freed instance: refused, not dereferenced (valgrind/ASan would report the
-        // read of freed memory the magic-number check alone made).
+        // The freed instance: refused, not dereferenced (valgrind/ASan would report any read
+        // of its freed memory; tools/robustness/run runs this test under memcheck).
         assert_eq!(fmi2DoStep(c, 0.01, 0.01, FMI2_TRUE), ERROR);
         let mut x = 0.0;
         assert_eq!(fmi2GetReal(c, &0, 1, &mut x), ERROR);
