@@ -25,11 +25,12 @@ for _ in range(7):
     t = time.perf_counter()
     opt.fit(xs, y.reshape(-1, 1))
     times.append(time.perf_counter() - t)
-times.sort()
+# Quartiles interpolated as the Rust benches' bench_util::stats does.
+p25, median, p75 = np.percentile(times, [25, 50, 75])
 coef = opt.coef_.ravel() / scale
 print(
-    f"rows {x.shape[0]} columns {x.shape[1]}; STLSQ fit median {times[3]:.6f} s "
-    f"(p25-p75 {times[2]:.6f}-{times[5]:.6f}, min {times[0]:.6f}, 7 runs)"
+    f"rows {x.shape[0]} columns {x.shape[1]}; STLSQ fit median {median:.6f} s "
+    f"(p25-p75 {p25:.6f}-{p75:.6f}, min {min(times):.6f}, {len(times)} runs)"
 )
 for n, c in zip(names, coef):
     if c != 0.0:

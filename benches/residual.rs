@@ -5,6 +5,10 @@
 //!
 //! `cargo bench --bench residual`
 
+#[path = "common/bench_util.rs"]
+mod bench_util;
+
+use bench_util::stats;
 use multirotor::flight_log::FlightLog;
 use multirotor::residual::model::Effect;
 use multirotor::residual::synthetic::{Scenario, Trajectory};
@@ -119,10 +123,10 @@ fn main() {
     }
     println!("samples: {}", log.len());
     println!("simulate: {generated:.3} s, read CSV: {read:.3} s");
-    let (w, c) = (spread(&mut walls), spread(&mut cpus));
+    let (w, c) = (stats(&walls), stats(&cpus));
     println!(
         "analyse (whole pipeline, fit + held-out, report data), {runs} runs, {} threads: wall median {:.3} s (p25-p75 {:.3}-{:.3}, min {:.3}), CPU median {:.3} s (p25-p75 {:.3}-{:.3})",
-        options.threads, w.1, w.0, w.2, w.3, c.1, c.0, c.2
+        options.threads, w.median, w.p25, w.p75, w.min, c.median, c.p25, c.p75
     );
     println!("analyse, one thread: {analysed_1:.3} s wall, {cpu_1:.3} s CPU");
     println!("read CSV + analyse: {end_to_end:.3} s wall");
@@ -139,13 +143,6 @@ fn main() {
         "regression written to {}",
         dir.join("regression.csv").display()
     );
-}
-
-/// (p25, median, p75, min) of the samples.
-fn spread(v: &mut [f64]) -> (f64, f64, f64, f64) {
-    v.sort_by(f64::total_cmp);
-    let q = |p: f64| v[((p * (v.len() - 1) as f64).round() as usize).min(v.len() - 1)];
-    (q(0.25), q(0.5), q(0.75), v[0])
 }
 
 /// CPU time of the process so far (user + system, every thread), from /proc/self/stat.
