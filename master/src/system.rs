@@ -1126,7 +1126,8 @@ fn make_workdir(options: &Options) -> Result<tempfile::TempDir> {
 
 /// Groups the plan into batches. Every action gets a level: a set is one above the get of
 /// its source, a get one above the highest set of an input it depends on directly (0 for an
-/// output without direct feedthrough). Actions of one level do not depend on one another, so
+/// output without direct feedthrough), then as late as [`delay_gets`] can move it. Actions of
+/// one level do not depend on one another, so
 /// those of one component, direction and type form one batch; batches run level by level
 /// (within a level in the order the plan first reaches them), which respects every edge of
 /// the evaluation graph.
