@@ -593,6 +593,15 @@ impl StepAxis {
         }
     }
 
+    /// The value of the stepped quantity before the step: the start altitude for the
+    /// altitude step, 0 for the others (level, heading 0, at the origin).
+    pub fn initial_value(self) -> f64 {
+        match self {
+            StepAxis::Z => START_ALTITUDE_M,
+            _ => 0.0,
+        }
+    }
+
     fn value(self, record: &LogRecord) -> f64 {
         match self {
             StepAxis::Roll => record.euler_rad[0],
@@ -776,10 +785,7 @@ pub fn run_step_test(
     let log = std::mem::take(&mut closed_loop.log);
     let times: Vec<f64> = log.iter().map(|r| r.time_s).collect();
     let values: Vec<f64> = log.iter().map(|r| test.axis.value(r)).collect();
-    let initial_value = match test.axis {
-        StepAxis::Z => START_ALTITUDE_M,
-        _ => 0.0,
-    };
+    let initial_value = test.axis.initial_value();
     let metrics = step_metrics(
         &times,
         &values,

@@ -110,14 +110,15 @@ pub fn step_tests() -> Vec<StepSpec> {
                 ThesisLaw::Quadrotor => VehicleKind::Quadrotor,
                 ThesisLaw::SixMotor => VehicleKind::SixMotor,
             };
-            // (axis name, response column, reference column, value before the step)
-            let (axis, response, reference, initial) = match test.axis {
-                StepAxis::Roll => ("roll", "plant.phi", "reference.phi_ref", 0.0),
-                StepAxis::Pitch => ("pitch", "plant.theta", "reference.theta_ref", 0.0),
-                StepAxis::Yaw => ("yaw", "plant.psi", "reference.psi_ref", 0.0),
-                StepAxis::X => ("x", "plant.x", "reference.x_ref", 0.0),
-                StepAxis::Z => ("altitude", "plant.z", "reference.z_ref", START_ALTITUDE_M),
+            // (axis name, response column, reference column)
+            let (axis, response, reference) = match test.axis {
+                StepAxis::Roll => ("roll", "plant.phi", "reference.phi_ref"),
+                StepAxis::Pitch => ("pitch", "plant.theta", "reference.theta_ref"),
+                StepAxis::Yaw => ("yaw", "plant.psi", "reference.psi_ref"),
+                StepAxis::X => ("x", "plant.x", "reference.x_ref"),
+                StepAxis::Z => ("altitude", "plant.z", "reference.z_ref"),
             };
+            let initial = test.axis.initial_value();
             StepSpec {
                 vehicle,
                 axis,
