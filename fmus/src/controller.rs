@@ -237,7 +237,7 @@ pub struct ControllerModel<A: ControllerChoice> {
     /// [`input_limit`] of each sampled input, in [`SAMPLE_INPUTS`] order.
     input_limits: [f64; SAMPLE_INPUTS],
     /// The last sample of [`ControllerModel::evaluate`], for `fmi2DoStep` to reuse.
-    evaluated: Evaluated,
+    evaluated: Option<Evaluated>,
     _airframe: PhantomData<A>,
 }
 
@@ -250,10 +250,8 @@ const SAMPLE_INPUTS: usize = STATE_INPUT_NAMES.len() + REFERENCE_INPUTS.len();
 /// state, so it is taken from here instead of computed twice (it was half the controller's
 /// cost). Valid only while nothing it depends on has changed: the inputs, the sample period
 /// and the filtered supply voltage are compared bit for bit, and everything that changes the
-/// controller's state (a step, a restored FMU state, initialisation) clears `valid`.
-#[derive(Default)]
+/// controller's state (a step, a restored FMU state, initialisation) drops it.
 struct Evaluated {
-    valid: bool,
     inputs: [u64; SAMPLE_INPUTS],
     period_bits: u64,
     filtered_supply_bits: u64,
@@ -271,8 +269,7 @@ impl Evaluated {
         period_s: f64,
         filtered_supply_v: f64,
     ) -> bool {
-        self.valid
-            && self.period_bits == period_s.to_bits()
+        self.period_bits == period_s.to_bits()
             && self.filtered_supply_bits == filtered_supply_v.to_bits()
             && self
                 .inputs
@@ -368,7 +365,7 @@ impl<A: ControllerChoice> ControllerModel<A> {
     /// Outputs at the present communication point, leaving the internal state untouched;
     /// the sample is kept for `fmi2DoStep` ([`Evaluated`]).
     fn evaluate(&mut self, values: &mut Values) -> Result<(), String> {
-        self.evaluated.valid = false;
+        self.evaluated = None;
         let inputs = self.sample_inputs(values);
         let period_s = self.sample_period_s;
         let saved = self
@@ -382,16 +379,14 @@ impl<A: ControllerChoice> ControllerModel<A> {
         controller.set_state(&saved)?;
         let (speeds, voltages) = result?;
         self.write(values, &speeds, &voltages);
-        let evaluated = &mut self.evaluated;
-        for (bits, value) in evaluated.inputs.iter_mut().zip(&inputs) {
-            *bits = value.to_bits();
-        }
-        evaluated.period_bits = period_s.to_bits();
-        evaluated.filtered_supply_bits = self.filtered_supply_v.to_bits();
-        evaluated.state_after = state_after;
-        evaluated.speeds = speeds;
-        evaluated.voltages = voltages;
-        evaluated.valid = true;
+        self.evaluated = Some(Evaluated {
+            inputs: inputs.map(f64::to_bits),
+            period_bits: period_s.to_bits(),
+            filtered_supply_bits: self.filtered_supply_v.to_bits(),
+            state_after,
+            speeds,
+            voltages,
+        });
         Ok(())
     }
 
@@ -400,19 +395,15 @@ impl<A: ControllerChoice> ControllerModel<A> {
     /// that sample left), otherwise a new one.
     fn step_sample(&mut self, h: f64, values: &Values) -> Result<(Vec<f64>, Vec<f64>), String> {
         let inputs = self.sample_inputs(values);
-        let reusable = self.evaluated.matches(&inputs, h, self.filtered_supply_v);
         // Either way the kept sample is used up: the step moves the controller on.
-        self.evaluated.valid = false;
-        if reusable {
+        let kept = self.evaluated.take();
+        if let Some(kept) = kept.filter(|e| e.matches(&inputs, h, self.filtered_supply_v)) {
             let controller = self
                 .controller
                 .as_mut()
                 .ok_or("the controller is not initialised")?;
-            controller.set_state(&self.evaluated.state_after)?;
-            return Ok((
-                std::mem::take(&mut self.evaluated.speeds),
-                std::mem::take(&mut self.evaluated.voltages),
-            ));
+            controller.set_state(&kept.state_after)?;
+            return Ok((kept.speeds, kept.voltages));
         }
         self.sample(h, &inputs)
     }
@@ -532,7 +523,7 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
                 }
                 limits
             },
-            evaluated: Evaluated::default(),
+            evaluated: None,
             _airframe: PhantomData,
         })
     }
@@ -561,7 +552,7 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
                 .map(|h| values.real(*h))
                 .collect(),
         };
-        self.evaluated.valid = false;
+        self.evaluated = None;
         let (controller, motors) = configuration.build::<A>()?;
         self.controller = Some(controller);
         self.motors = motors;
@@ -622,7 +613,7 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
         };
         reader.finish()?;
         // The controller's state is replaced (or rebuilt): an earlier evaluation is stale.
-        self.evaluated.valid = false;
+        self.evaluated = None;
         if !(period.is_finite() && period > 0.0) {
             return Err(format!(
                 "the saved sample period {period} is not a positive number"
