@@ -347,7 +347,7 @@ pub fn corrected_model(base: &Airframe, theta: &[f64; PARAMETER_COUNT]) -> Corre
     }
 }
 
-/// What [`Segment::predict_with`] does with the rotors' wrench at each sample.
+/// What [`Segment::predict_parallel`] does with the rotors' wrench at each sample.
 pub enum Wrenches<'a> {
     /// Compute it.
     Compute,
@@ -540,20 +540,11 @@ impl Segment {
     /// without the per-sample allocations and with the still-air body aerodynamics and the
     /// world up axis computed once per segment.
     pub fn predict_into(&self, model: &CorrectedModel, out: &mut [Vec<f64>; 6]) {
-        self.predict_with(model, out, Wrenches::Compute)
+        self.predict_parallel(model, out, Wrenches::Compute, 1)
     }
 
-    /// [`Segment::predict_into`], with the rotors' wrenches computed, kept or reused.
-    pub fn predict_with(
-        &self,
-        model: &CorrectedModel,
-        out: &mut [Vec<f64>; 6],
-        wrenches: Wrenches<'_>,
-    ) {
-        self.predict_parallel(model, out, wrenches, 1)
-    }
-
-    /// [`Segment::predict_with`] on `threads` threads, each taking a contiguous range of the
+    /// [`Segment::predict_into`] with the rotors' wrenches computed, kept or reused, on
+    /// `threads` threads, each taking a contiguous range of the
     /// samples (every sample's prediction is independent of the others, so the numbers are
     /// the same for any count).
     pub fn predict_parallel(
@@ -633,7 +624,7 @@ impl Segment {
     }
 
     /// The predictions of the samples `start..start + out[0].len()` (see
-    /// [`Segment::predict_with`]).
+    /// [`Segment::predict_parallel`]).
     fn predict_range(
         &self,
         model: &CorrectedModel,
