@@ -62,6 +62,25 @@ impl RigidBodyState {
         }
     }
 
+    /// The state a controller rebuilds from a plant's outputs (position, attitude quaternion,
+    /// world velocity, body rates): the quaternion renormalised, the body velocity rotated
+    /// back from the world one. The controller FMU and [`crate::simulation::MasterOrderLoop`]
+    /// both take it from here, so that the in-process loop matches the master bit for bit.
+    pub fn from_measured(
+        position_m: Vector3<f64>,
+        attitude: nalgebra::Quaternion<f64>,
+        velocity_world_m_s: Vector3<f64>,
+        angular_velocity_body_rad_s: Vector3<f64>,
+    ) -> Self {
+        let attitude = UnitQuaternion::from_quaternion(attitude);
+        RigidBodyState {
+            position_m,
+            attitude,
+            velocity_body_m_s: attitude.inverse() * velocity_world_m_s,
+            angular_velocity_body_rad_s,
+        }
+    }
+
     /// Velocity in the world frame (m/s).
     pub fn velocity_world_m_s(&self) -> Vector3<f64> {
         self.attitude * self.velocity_body_m_s
@@ -72,7 +91,9 @@ impl RigidBodyState {
         self.attitude.euler_angles()
     }
 
-    fn to_array(self) -> [f64; 13] {
+    /// The 13 components in the order position, quaternion (w, i, j, k), body velocity, body
+    /// rate: the integrator's state vector and the plant FMU's saved state.
+    pub fn to_array(self) -> [f64; 13] {
         let q = self.attitude.quaternion();
         let (p, v, w) = (
             self.position_m,
@@ -86,9 +107,18 @@ impl RigidBodyState {
 
     /// Builds a state from raw components; the quaternion is normalised.
     fn from_array(a: &[f64; 13]) -> Self {
+        let mut state = Self::from_array_as_is(a);
+        state.attitude = UnitQuaternion::from_quaternion(*state.attitude.quaternion());
+        state
+    }
+
+    /// [`RigidBodyState::to_array`]'s inverse with the quaternion taken as it is (not
+    /// renormalised): a saved state restored this way continues bit for bit. The caller
+    /// checks that the quaternion has unit length.
+    pub fn from_array_as_is(a: &[f64; 13]) -> Self {
         RigidBodyState {
             position_m: Vector3::new(a[0], a[1], a[2]),
-            attitude: UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            attitude: UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(
                 a[3], a[4], a[5], a[6],
             )),
             velocity_body_m_s: Vector3::new(a[7], a[8], a[9]),
@@ -296,16 +326,8 @@ impl Multirotor {
         self.on_ground = true;
     }
 
-    /// One classical RK4 step of `h` seconds, with the floor constraint.
-    pub fn rk4_step(&mut self, inputs: &PlantInputs, h: f64) {
-        let mut loads = std::mem::take(&mut self.loads);
-        self.airframe
-            .rotor_loads_into(&inputs.rotor_speeds_rad_s, &mut loads);
-        self.rk4_step_loaded(inputs, &loads, h);
-        self.loads = loads;
-    }
-
-    /// [`Multirotor::rk4_step`] with the rotor terms `loads` of `inputs`' speeds.
+    /// One classical RK4 step of `h` seconds, with the floor constraint, with the rotor terms
+    /// `loads` of `inputs`' speeds.
     fn rk4_step_loaded(&mut self, inputs: &PlantInputs, loads: &RotorLoads, h: f64) {
         // The right-hand side at the present state: the lift-off test on the floor and the
         // first stage both need it (one evaluation, not two).

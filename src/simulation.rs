@@ -146,9 +146,7 @@ impl ClosedLoop {
         crate::error::require_positive("simulation.control_period_s", config.control_period_s)?;
         let airframe = vehicle.airframe.clone();
         let n = airframe.rotor_count();
-        let motors = (0..n)
-            .map(|i| crate::trim::motor_for_rotor(vehicle, i))
-            .collect::<Result<Vec<_>, _>>()?;
+        let motors = crate::trim::motors_for_rotors(vehicle)?;
         let plant = Multirotor::new(airframe, initial);
         let airborne = !plant.on_ground;
         let start_speeds = if airborne {
@@ -393,9 +391,6 @@ pub fn log_to_csv(log: &[LogRecord], rotors: usize) -> String {
 /// allocation plans with follow the sag within a step response.
 pub const SUPPLY_FILTER_TIME_CONSTANT_S: f64 = 0.05;
 
-/// RK4 step limit of the Motor FMU (s): 4 sub-steps per millisecond.
-pub const MOTOR_MAX_STEP_S: f64 = 1e-3 / 4.0;
-
 /// The closed loop of a shipped system (controller, one motor per rotor, battery, plant, each
 /// a separate FMU) computed in process with exactly the sample-and-hold ordering of the
 /// co-simulation master (`cosim`, Gauss-Seidel over the feedthrough, then `fmi2DoStep` on
@@ -449,9 +444,7 @@ impl MasterOrderLoop {
     ) -> Result<MasterOrderLoop, ModelError> {
         crate::error::require_positive("simulation.step_s", step_s)?;
         let n = vehicle.airframe.rotor_count();
-        let motors = (0..n)
-            .map(|i| crate::trim::motor_for_rotor(vehicle, i))
-            .collect::<Result<Vec<_>, _>>()?;
+        let motors = crate::trim::motors_for_rotors(vehicle)?;
         let state_of_charge = vehicle.battery.parameters.initial_state_of_charge;
         let motor_states = motors
             .iter()
@@ -512,13 +505,12 @@ impl MasterOrderLoop {
     /// The state as the controller FMU reconstructs it from the plant FMU's outputs.
     pub fn measured_state(&self) -> RigidBodyState {
         let s = &self.plant.state;
-        let attitude = nalgebra::UnitQuaternion::from_quaternion(*s.attitude.quaternion());
-        RigidBodyState {
-            position_m: s.position_m,
-            attitude,
-            velocity_body_m_s: attitude.inverse() * s.velocity_world_m_s(),
-            angular_velocity_body_rad_s: s.angular_velocity_body_rad_s,
-        }
+        RigidBodyState::from_measured(
+            s.position_m,
+            *s.attitude.quaternion(),
+            s.velocity_world_m_s(),
+            s.angular_velocity_body_rad_s,
+        )
     }
 
     /// One communication step from the present point with the reference output there.
@@ -533,7 +525,6 @@ impl MasterOrderLoop {
         crate::control::speeds_to_voltages_into(&self.motors, &references, &mut self.voltages);
         // The plant clamps its rotor speed inputs to [0, max_speed].
         let max_speed = self.plant.airframe.rotors[0].max_speed_rad_s;
-        let substeps = crate::dynamics::substep_count(h, MOTOR_MAX_STEP_S);
         let mut total_current = 0.0;
         for (((motor, state), &voltage), speed) in self
             .motors
@@ -544,6 +535,8 @@ impl MasterOrderLoop {
         {
             total_current += motor.outputs(state, voltage, supply, 0.0).current_a;
             *speed = state.rotor_speed_rad_s.clamp(0.0, max_speed);
+            // The Motor FMU's sub-steps.
+            let substeps = crate::dynamics::substep_count(h, motor.max_rk4_step_s());
             motor.step(state, voltage, supply, h, substeps);
         }
         self.filtered_supply_v += (1.0 - (-h / self.supply_filter_time_constant_s).exp())
@@ -597,6 +590,15 @@ impl StepAxis {
             StepAxis::Yaw => "yaw 1 rad",
             StepAxis::X => "x +1 m",
             StepAxis::Z => "altitude +1 m",
+        }
+    }
+
+    /// The value of the stepped quantity before the step: the start altitude for the
+    /// altitude step, 0 for the others (level, heading 0, at the origin).
+    pub fn initial_value(self) -> f64 {
+        match self {
+            StepAxis::Z => START_ALTITUDE_M,
+            _ => 0.0,
         }
     }
 
@@ -783,10 +785,7 @@ pub fn run_step_test(
     let log = std::mem::take(&mut closed_loop.log);
     let times: Vec<f64> = log.iter().map(|r| r.time_s).collect();
     let values: Vec<f64> = log.iter().map(|r| test.axis.value(r)).collect();
-    let initial_value = match test.axis {
-        StepAxis::Z => START_ALTITUDE_M,
-        _ => 0.0,
-    };
+    let initial_value = test.axis.initial_value();
     let metrics = step_metrics(
         &times,
         &values,
