@@ -633,9 +633,18 @@ mod tests {
         assert!(packaged("Motor_crazyflie21_brushed", &crazyflie));
         assert!(!packaged("Quadrotor_syma_x5c", &crazyflie));
         assert!(packaged("Quadrotor_syma_x5c", &all));
+        // The six-motor vehicle's own Motor and Battery; the thesis-law controllers are for
+        // any vehicle of their airframe, packaged with the generic FMUs.
+        let six = vec!["six-motor".to_string()];
+        assert!(packaged("Motor_six_motor", &six) && packaged("Battery_six_motor", &six));
+        assert!(!packaged("Battery_six_motor", &crazyflie));
+        assert!(packaged("Battery_six_motor", &all));
+        assert!(packaged("QuadController_thesis_law", &crazyflie));
+        assert!(packaged("SixMotorController_thesis_law", &crazyflie));
         let error = per_vehicle("thesis-quad").unwrap_err();
         assert!(
-            error.contains("thesis-quad") && error.contains("crazyflie21-brushed, syma-x5c"),
+            error.contains("thesis-quad")
+                && error.contains("crazyflie21-brushed, syma-x5c, six-motor"),
             "{error}"
         );
     }

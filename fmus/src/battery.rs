@@ -15,10 +15,30 @@ use fmi_export::{
     FmuModel, InstantiateContext, Logger, ModelInfo, RealRef, StateReader, StateWriter,
     StepOutcome, StrRef, Values, Variable,
 };
-use multirotor::battery::{Battery as BatteryModel, BatteryPack};
+use multirotor::battery::{Battery as LipoBattery, BatteryPack};
 use multirotor::Preset;
 
-const DEFAULT_PRESET: &str = "syma-x5c";
+/// Which preset a Battery FMU takes its start values from.
+pub trait BatteryChoice: Send + 'static {
+    const MODEL_IDENTIFIER: &'static str;
+    const DEFAULT_PRESET: &'static str;
+}
+
+/// The generic Battery FMU: syma-x5c's pack as start values, any preset by `preset`.
+pub struct GenericBattery;
+impl BatteryChoice for GenericBattery {
+    const MODEL_IDENTIFIER: &'static str = "Battery";
+    const DEFAULT_PRESET: &'static str = "syma-x5c";
+}
+
+/// The Battery FMU made for the six-motor vehicle: its start values (and `preset`) are that
+/// preset's pack, so that a system of it needs no String binding.
+pub struct SixMotorBattery;
+impl BatteryChoice for SixMotorBattery {
+    const MODEL_IDENTIFIER: &'static str = "Battery_six_motor";
+    const DEFAULT_PRESET: &'static str = "six-motor";
+}
+
 pub const CURRENT_INPUTS: usize = 6;
 
 /// The Battery FMU's bound parameters, in declaration order (after `preset`).
@@ -71,7 +91,10 @@ fn battery_bindings() -> Vec<Binding<Preset>> {
     ]
 }
 
-pub struct Battery {
+/// The generic Battery FMU.
+pub type Battery = BatteryModel<GenericBattery>;
+
+pub struct BatteryModel<V: BatteryChoice> {
     preset: StrRef,
     parameters: BoundParameters<Preset>,
     /// The preset the pack was built from, with the host's parameters (after initialisation):
@@ -86,9 +109,10 @@ pub struct Battery {
     /// The pack and its sampled state (held currents: [`BatteryPack`]).
     pack: Option<BatteryPack>,
     empty_reported: bool,
+    _choice: std::marker::PhantomData<V>,
 }
 
-impl Battery {
+impl<V: BatteryChoice> BatteryModel<V> {
     fn total_input_current(&self, values: &Values) -> f64 {
         self.currents.iter().map(|h| values.real(*h)).sum()
     }
@@ -102,17 +126,17 @@ impl Battery {
     }
 }
 
-impl FmuModel for Battery {
+impl<V: BatteryChoice> FmuModel for BatteryModel<V> {
     fn info() -> ModelInfo {
-        crate::info::model_info("Battery", "LiPo battery: open-circuit voltage from state of charge, internal resistance, capacity; sums up to six motor currents", "Model events: battery empty", 60.0)
+        crate::info::model_info(V::MODEL_IDENTIFIER, "LiPo battery: open-circuit voltage from state of charge, internal resistance, capacity; sums up to six motor currents", "Model events: battery empty", 60.0)
     }
 
     fn variables() -> Result<Vec<Variable>, String> {
-        let default = Preset::shipped(DEFAULT_PRESET).map_err(|e| e.to_string())?;
+        let default = Preset::shipped(V::DEFAULT_PRESET).map_err(|e| e.to_string())?;
         let none: [&str; 0] = [];
         let mut variables = vec![
             Variable::parameter("preset", 0.0)
-                .start_str(DEFAULT_PRESET)
+                .start_str(V::DEFAULT_PRESET)
                 .description("Preset whose battery gives the defaults (a name from resources/presets/ or a path); its open-circuit voltage table is used"),
         ];
         variables.extend(battery_bindings().iter().map(|b| b.variable(&default)));
@@ -149,7 +173,7 @@ impl FmuModel for Battery {
     }
 
     fn new(ctx: &InstantiateContext) -> Result<Self, String> {
-        Ok(Battery {
+        Ok(BatteryModel {
             preset: ctx.str("preset")?,
             parameters: BoundParameters::new(ctx, battery_bindings())?,
             config: None,
@@ -163,6 +187,7 @@ impl FmuModel for Battery {
             resource_dir: ctx.resource_dir.map(|p| p.to_path_buf()),
             pack: None,
             empty_reported: false,
+            _choice: std::marker::PhantomData,
         })
     }
 
@@ -177,17 +202,17 @@ impl FmuModel for Battery {
     fn exit_initialization(&mut self, values: &mut Values, log: &Logger) -> Result<(), String> {
         let name = values.str(self.preset).to_string();
         let mut config = resources::load_preset(&name, self.resource_dir.as_deref())?;
-        if config.name != DEFAULT_PRESET {
+        if config.name != V::DEFAULT_PRESET {
             self.parameters.default_echoes(values, &config).warn(
                 log,
-                DEFAULT_PRESET,
+                V::DEFAULT_PRESET,
                 &config.name,
                 None,
             );
         }
         self.parameters.apply(values, &mut config)?;
         self.parameters.report(&config, values);
-        let battery = BatteryModel::new(config.battery.clone())
+        let battery = LipoBattery::new(config.battery.clone())
             .map_err(|e| format!("{e} (preset {name:?} with the parameters set by the host)"))?;
         self.config = Some(config);
         // No current has flowed before the start: the pack starts at its open-circuit voltage
@@ -249,7 +274,7 @@ impl FmuModel for Battery {
         let restored = if reader.bool()? {
             let config = Preset::from_toml_str(&reader.string()?, "serialized FMU state")
                 .map_err(|e| e.to_string())?;
-            let battery = BatteryModel::new(config.battery.clone())
+            let battery = LipoBattery::new(config.battery.clone())
                 .map_err(|e| format!("the saved battery configuration is invalid: {e}"))?;
             Some((config, battery))
         } else {

@@ -35,6 +35,8 @@ pub trait ControllerChoice: AirframeChoice {
     /// The thesis's law for this vehicle: quadrotor (roll, pitch, yaw, altitude) or
     /// six-motor (x, z, roll, yaw with the pushers).
     const SIX_MOTOR_LAW: bool;
+    /// The start value of `law`: the law flown when the host sets none.
+    const DEFAULT_LAW: &'static str = "cascaded";
 }
 
 impl ControllerChoice for QuadrotorAirframe {
@@ -46,6 +48,30 @@ impl ControllerChoice for SixMotorAirframe {
     const CONTROLLER_IDENTIFIER: &'static str = "SixMotorController";
     const SIX_MOTOR_LAW: bool = true;
 }
+
+/// A controller FMU whose `law` starts at "thesis": the generic controller of `$base`'s
+/// airframe with its own modelIdentifier, so that a system flying the thesis's PD law binds
+/// no String parameter (hosts such as fmpy's `simulate_ssp` set none).
+macro_rules! thesis_law_controller {
+    ($name:ident: $base:ty, $identifier:literal) => {
+        #[doc = concat!("The airframe of `", $identifier, "`: `law` starts at \"thesis\".")]
+        pub struct $name;
+        impl AirframeChoice for $name {
+            const MODEL_IDENTIFIER: &'static str = <$base as AirframeChoice>::MODEL_IDENTIFIER;
+            const DEFAULT_PRESET: &'static str = <$base as AirframeChoice>::DEFAULT_PRESET;
+            const ROTOR_COUNT: usize = <$base as AirframeChoice>::ROTOR_COUNT;
+            const DESCRIPTION: &'static str = <$base as AirframeChoice>::DESCRIPTION;
+        }
+        impl ControllerChoice for $name {
+            const CONTROLLER_IDENTIFIER: &'static str = $identifier;
+            const SIX_MOTOR_LAW: bool = <$base as ControllerChoice>::SIX_MOTOR_LAW;
+            const DEFAULT_LAW: &'static str = "thesis";
+        }
+    };
+}
+
+thesis_law_controller!(QuadrotorThesisLaw: QuadrotorAirframe, "QuadController_thesis_law");
+thesis_law_controller!(SixMotorThesisLaw: SixMotorAirframe, "SixMotorController_thesis_law");
 
 /// The plant outputs the laws read, in this order; connected by name, so their units and
 /// descriptions are the plant's own ([`crate::plant::STATE_OUTPUTS`]).
@@ -109,10 +135,11 @@ struct ControllerSettings {
     supply_filter_time_constant_s: f64,
 }
 
-impl Default for ControllerSettings {
-    fn default() -> Self {
+impl ControllerSettings {
+    /// The settings of controller `A` before the host sets any parameter (its start values).
+    fn start<A: ControllerChoice>() -> Self {
         ControllerSettings {
-            law: "cascaded".into(),
+            law: A::DEFAULT_LAW.into(),
             cascaded: CascadedGains::default(),
             supply_filter_time_constant_s: multirotor::control::SUPPLY_FILTER_TIME_CONSTANT_S,
         }
@@ -476,7 +503,7 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
 
     fn variables() -> Result<Vec<Variable>, String> {
         let default = Preset::shipped(A::DEFAULT_PRESET).map_err(|e| e.to_string())?;
-        let settings = ControllerSettings::default();
+        let settings = ControllerSettings::start::<A>();
         let bindings = controller_bindings();
         let mut variables = vec![
             Variable::parameter("preset", 0.0)
@@ -595,7 +622,7 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
                 .aerodynamics_table()
                 .map_err(|e| format!("parameter `preset` = {:?}: {e}", preset.name))?,
             settings: {
-                let mut settings = ControllerSettings::default();
+                let mut settings = ControllerSettings::start::<A>();
                 self.parameters.apply(values, &mut settings)?;
                 settings
             },
@@ -669,7 +696,7 @@ impl<A: ControllerChoice> FmuModel for ControllerModel<A> {
                 preset_toml: reader.string()?,
                 aero_table: resources::read_aero_table(&mut reader)?,
                 settings: {
-                    let mut settings = ControllerSettings::default();
+                    let mut settings = ControllerSettings::start::<A>();
                     config_from_toml(
                         &self.bindings,
                         &reader.string()?,

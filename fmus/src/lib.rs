@@ -54,6 +54,15 @@ pub type QuadrotorSymaX5c = Plant<plant::SymaX5cAirframe>;
 pub type MotorCrazyflie21Brushed = MotorModel<motor::Crazyflie21BrushedMotor>;
 /// The Motor FMU made for the Syma X5C.
 pub type MotorSymaX5c = MotorModel<motor::SymaX5cMotor>;
+/// The Motor FMU made for the six-motor vehicle.
+pub type MotorSixMotor = MotorModel<motor::SixMotorMotor>;
+/// The Battery FMU made for the six-motor vehicle.
+pub type BatterySixMotor = battery::BatteryModel<battery::SixMotorBattery>;
+
+/// The quadrotor controller FMU whose `law` starts at "thesis" (the thesis's PD law).
+pub type QuadControllerThesisLaw = ControllerModel<controller::QuadrotorThesisLaw>;
+/// The six-motor controller FMU whose `law` starts at "thesis" (the thesis's PD law).
+pub type SixMotorControllerThesisLaw = ControllerModel<controller::SixMotorThesisLaw>;
 
 /// A vehicle with its own FMUs: the preset and the modelIdentifiers of the FMUs whose start
 /// values are its numbers (the generic FMU's identifier, `_`, the preset name with `_` for
@@ -64,9 +73,11 @@ pub struct PerVehicle {
     pub model_identifiers: &'static [&'static str],
 }
 
-/// The vehicles with their own FMUs: the plant and the motor, whose start values are the
-/// preset's numbers. The controllers' parameters (gains, law) and those of the reference and
-/// the wind do not depend on the preset.
+/// The vehicles with their own FMUs, whose start values are the preset's numbers: the plant
+/// and the motor, and the battery where the generic Battery's (syma-x5c's) is not the
+/// vehicle's. The six-motor vehicle has no plant of its own: the generic SixMotor plant and
+/// SixMotorController start at its preset already. The controllers' parameters (gains, law)
+/// and those of the reference and the wind do not depend on the preset.
 pub const PER_VEHICLE: &[PerVehicle] = &[
     PerVehicle {
         preset: "crazyflie21-brushed",
@@ -75,6 +86,10 @@ pub const PER_VEHICLE: &[PerVehicle] = &[
     PerVehicle {
         preset: "syma-x5c",
         model_identifiers: &["Quadrotor_syma_x5c", "Motor_syma_x5c"],
+    },
+    PerVehicle {
+        preset: "six-motor",
+        model_identifiers: &["Motor_six_motor", "Battery_six_motor"],
     },
 ];
 
@@ -99,7 +114,11 @@ macro_rules! with_models {
             $crate::QuadrotorCrazyflie21Brushed,
             $crate::MotorCrazyflie21Brushed,
             $crate::QuadrotorSymaX5c,
-            $crate::MotorSymaX5c
+            $crate::MotorSymaX5c,
+            $crate::MotorSixMotor,
+            $crate::BatterySixMotor,
+            $crate::QuadControllerThesisLaw,
+            $crate::SixMotorControllerThesisLaw
         }
     };
 }

@@ -49,6 +49,7 @@ vehicle_motor!(
     "crazyflie21-brushed"
 );
 vehicle_motor!(SymaX5cMotor, "Motor_syma_x5c", "syma-x5c");
+vehicle_motor!(SixMotorMotor, "Motor_six_motor", "six-motor");
 
 /// What a Motor FMU is configured from: a preset and the rotor (0-based) whose motor it is.
 /// The host's motor parameters are written into the preset's `[motor]`, its propeller

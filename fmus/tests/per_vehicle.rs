@@ -1,7 +1,8 @@
 //! Per-vehicle FMUs and the precedence of host-set parameters over `preset`:
-//! - every vehicle of `PER_VEHICLE` has its plant and motor registered, named after the
-//!   generic FMU and the preset, with the preset's numbers (read from its TOML here) as
-//!   start values;
+//! - every vehicle of `PER_VEHICLE` has its FMUs (plant, motor, battery where the generic
+//!   ones start at another vehicle) registered, named after the generic FMU and the preset,
+//!   with the preset's numbers (read from its TOML here) as start values;
+//! - the thesis-law controllers start at `law` = "thesis" and fly it with nothing set;
 //! - loaded with no parameter set, the per-vehicle plant hovers at that vehicle's trim and
 //!   the motor's hover voltage is that vehicle's;
 //! - a generic FMU (plant, motor, battery) warns when the host sets a parameter to the default preset's start value
@@ -14,7 +15,9 @@ use common::Host;
 use fmi_export::{Causality, Status, Value, VarType};
 use multirotor::{trim, Preset};
 use multirotor_fmus::{
-    Battery, Motor, MotorCrazyflie21Brushed, Quadrotor, QuadrotorCrazyflie21Brushed, PER_VEHICLE,
+    Battery, BatterySixMotor, Motor, MotorCrazyflie21Brushed, MotorSixMotor, QuadController,
+    QuadControllerThesisLaw, Quadrotor, QuadrotorCrazyflie21Brushed, SixMotor, SixMotorController,
+    SixMotorControllerThesisLaw, PER_VEHICLE,
 };
 
 fn start(host: &Host, name: &str) -> Option<Value> {
@@ -62,23 +65,35 @@ fn warnings(host: &Host) -> Vec<String> {
 }
 
 #[test]
-fn every_vehicle_has_a_plant_and_a_motor_named_after_its_preset() {
+fn every_per_vehicle_fmu_is_named_after_its_generic_fmu_and_preset() {
     let registry = multirotor_fmus::registered_models();
     for vehicle in PER_VEHICLE {
         let preset = Preset::shipped(vehicle.preset).unwrap();
-        let generic = if preset.rotors.len() == 4 {
+        let plant = if preset.rotors.len() == 4 {
             "Quadrotor"
         } else {
             "SixMotor"
         };
         let suffix = vehicle.preset.replace('-', "_");
-        let expected = [format!("{generic}_{suffix}"), format!("Motor_{suffix}")];
-        assert_eq!(vehicle.model_identifiers, expected, "{}", vehicle.preset);
-        for id in &expected {
+        assert!(
+            vehicle
+                .model_identifiers
+                .contains(&format!("Motor_{suffix}").as_str()),
+            "{}: every vehicle has its motor",
+            vehicle.preset
+        );
+        for id in vehicle.model_identifiers {
+            let generic_id = id
+                .strip_suffix(&format!("_{suffix}"))
+                .unwrap_or_else(|| panic!("{id}: not named after {}", vehicle.preset));
+            assert!(
+                [plant, "Motor", "Battery"].contains(&generic_id),
+                "{id}: a plant of {} rotors, a motor or a battery",
+                preset.rotors.len()
+            );
             let definition = registry
                 .by_identifier(id)
                 .unwrap_or_else(|| panic!("{id} is not registered"));
-            let generic_id = id.split('_').next().unwrap();
             let generic = registry.by_identifier(generic_id).unwrap();
             assert_ne!(definition.guid, generic.guid, "{id}: its own GUID");
             let names = |d: &fmi_export::ModelDefinition| -> Vec<(String, VarType)> {
@@ -92,8 +107,125 @@ fn every_vehicle_has_a_plant_and_a_motor_named_after_its_preset() {
                 names(generic),
                 "{id}: the variables of {generic_id}"
             );
+            let preset_start = definition.variable("preset").unwrap().var.start.clone();
+            assert_eq!(
+                preset_start,
+                Some(Value::String(vehicle.preset.into())),
+                "{id}"
+            );
         }
     }
+}
+
+/// The six-motor vehicle's own Motor and Battery start at its preset's numbers; its plant
+/// and controller need none of their own, as the generic ones start at that preset.
+#[test]
+fn the_six_motor_fmus_start_at_the_six_motor_preset() {
+    let preset = Preset::shipped("six-motor").unwrap();
+    let six = Some(Value::String("six-motor".into()));
+    assert_eq!(start(&Host::new::<SixMotor>("plant"), "preset"), six);
+    assert_eq!(
+        start(&Host::new::<SixMotorController>("controller"), "preset"),
+        six
+    );
+    let battery = Host::new::<BatterySixMotor>("battery");
+    assert_eq!(start(&battery, "preset"), six);
+    let b = &preset.battery;
+    for (name, value) in [
+        ("capacity", real(b.capacity_ah)),
+        ("internal_resistance", real(b.internal_resistance_ohm)),
+        ("initial_state_of_charge", real(b.initial_state_of_charge)),
+        ("cells", Some(Value::Integer(b.cells as i32))),
+    ] {
+        assert_eq!(start(&battery, name), value, "battery {name}");
+    }
+    let motor = Host::new::<MotorSixMotor>("motor");
+    assert_eq!(start(&motor, "preset"), six);
+    let (m, p) = (&preset.motor, &preset.propeller);
+    for (name, value) in [
+        ("resistance", m.resistance_ohm),
+        ("torque_constant", m.torque_constant_n_m_a),
+        ("max_voltage", m.max_voltage_v),
+        ("thrust_coefficient", p.thrust_coefficient_n_s2),
+        ("propeller_diameter", p.diameter_m),
+    ] {
+        assert_eq!(start(&motor, name), real(value), "motor {name}");
+    }
+    // With nothing set, each runs as the generic FMU does with `preset` = "six-motor": the
+    // same outputs, bit for bit.
+    let mut own = Host::new::<BatterySixMotor>("own");
+    let mut generic = Host::new::<Battery>("generic");
+    assert_eq!(generic.set_str("preset", "six-motor"), Status::Ok);
+    for host in [&mut own, &mut generic] {
+        assert_eq!(host.set("current_1", 3.0), Status::Ok);
+        host.initialize();
+        for _ in 0..100 {
+            host.step(1e-3);
+        }
+    }
+    for name in ["voltage", "state_of_charge", "energy_drawn"] {
+        assert_eq!(own.get(name), generic.get(name), "battery {name}");
+    }
+    let mut own = Host::new::<MotorSixMotor>("own");
+    let mut generic = Host::new::<Motor>("generic");
+    assert_eq!(generic.set_str("preset", "six-motor"), Status::Ok);
+    for host in [&mut own, &mut generic] {
+        let rotor = host.vr("rotor", VarType::Integer);
+        assert_eq!(
+            host.inst.set_integer(&[rotor], &[5]),
+            Status::Ok,
+            "a pusher"
+        );
+        host.initialize();
+        assert_eq!(host.set("voltage", 3.0), Status::Ok);
+        assert_eq!(host.set("supply_voltage", 4.0), Status::Ok);
+        for _ in 0..100 {
+            host.step(1e-3);
+        }
+    }
+    for name in ["rotor_speed", "current", "thrust", "supply_current"] {
+        assert_eq!(own.get(name), generic.get(name), "motor {name}");
+    }
+    assert!(own.get("rotor_speed") > 0.0);
+}
+
+/// The thesis-law controllers: `law` starts at "thesis", and with nothing set they command
+/// what the generic controller commands with `law` = "thesis" (and not what it commands with
+/// its own start, "cascaded").
+#[test]
+fn the_thesis_law_controllers_fly_the_thesis_law_with_nothing_set() {
+    fn compare<Own: fmi_export::FmuModel, Generic: fmi_export::FmuModel>(rotors: usize) {
+        let own = Host::new::<Own>("own");
+        assert_eq!(start(&own, "law"), Some(Value::String("thesis".into())));
+        let generic = Host::new::<Generic>("generic");
+        assert_eq!(
+            start(&generic, "law"),
+            Some(Value::String("cascaded".into()))
+        );
+        let run = |mut host: Host, law: Option<&str>| -> Vec<f64> {
+            if let Some(law) = law {
+                assert_eq!(host.set_str("law", law), Status::Ok);
+            }
+            // Hovering at 10 m with a 0.2 rad roll command and a 1 m climb command.
+            assert_eq!(host.set("z", 10.0), Status::Ok);
+            assert_eq!(host.set("z_ref", 11.0), Status::Ok);
+            assert_eq!(host.set("phi_ref", 0.2), Status::Ok);
+            host.initialize();
+            for _ in 0..20 {
+                host.step(1e-3);
+            }
+            (1..=rotors)
+                .map(|i| host.get(&format!("voltage_{i}")))
+                .collect()
+        };
+        let own = run(own, None);
+        let thesis = run(Host::new::<Generic>("thesis"), Some("thesis"));
+        let cascaded = run(Host::new::<Generic>("cascaded"), None);
+        assert_eq!(own, thesis);
+        assert_ne!(own, cascaded);
+    }
+    compare::<QuadControllerThesisLaw, QuadController>(4);
+    compare::<SixMotorControllerThesisLaw, SixMotorController>(6);
 }
 
 #[test]
@@ -219,7 +351,7 @@ fn a_default_start_value_set_with_another_preset_warns_naming_the_parameter() {
         "{found:?}"
     );
 
-    // The battery (no per-vehicle FMU of it: no such hint).
+    // The battery (no per-vehicle Battery of that vehicle: no such hint).
     let mut battery = Host::new::<Battery>("battery");
     assert_eq!(battery.set_str("preset", "crazyflie21-brushed"), Status::Ok);
     assert_eq!(
