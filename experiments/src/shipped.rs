@@ -6,17 +6,26 @@
 //! Every system is a flat SSP 1.0 `.ssd` whose components reference the FMUs that
 //! `cargo run --release -p fmu-build` writes, by relative path from `systems/`
 //! (`../target/fmu/<Model>.fmu`): no copy of the binaries is committed. [`ssp_archive`]
-//! packs a system with its FMUs into a self-contained `.ssp` (sources `resources/<Model>.fmu`)
-//! for tools that only read archives (libcosim, fmpy): [`write_ssp_archives`] writes them all.
+//! packs a system with its FMUs into a self-contained `.ssp` (sources `resources/<Model>.fmu`,
+//! the parameter values also as `resources/<name>.ssv`) for tools that only read archives
+//! (libcosim, fmpy): [`write_ssp_archives`] writes them all.
+//!
+//! No system binds a String parameter: each component is an FMU whose `preset` (and the
+//! controller's `law`) starts at what the system needs: the generic FMUs for the quadrotor
+//! (syma-x5c) and the six-motor plant and controller, `Motor_six_motor` and
+//! `Battery_six_motor` for the six-motor vehicle, `<Controller>_thesis_law` for the step
+//! tests. What is bound (start altitude, rotor numbers and speeds, references) is Real or
+//! Integer, which every host we test sets.
 //!
 //! Wiring of a closed loop (components in this order, which is also the SSD order):
 //! - `reference` (`StepReference`) or `planner` (`MissionPlanner`): `*_ref` -> `controller`;
-//! - `controller` (`QuadController` / `SixMotorController`): plant state in by name;
+//! - `controller` (`QuadController` / `SixMotorController`, `_thesis_law` for the step
+//!   tests): plant state in by name;
 //!   `voltage_i` -> `motor_i.voltage`;
-//! - `motor_1..n` (`Motor`, one per rotor): `rotor_speed` -> `plant.rotor_speed_i`,
+//! - `motor_1..n` (`Motor` / `Motor_six_motor`, one per rotor): `rotor_speed` -> `plant.rotor_speed_i`,
 //!   `supply_current` (what the driver draws from the battery) -> `battery.current_i`;
 //!   `axial_airspeed` <- the plant's body velocity along the rotor's axis (`w` for the lifting rotors, `u` for the pushers along +x);
-//! - `battery` (`Battery`): `voltage` -> every `motor_i.supply_voltage` and
+//! - `battery` (`Battery` / `Battery_six_motor`): `voltage` -> every `motor_i.supply_voltage` and
 //!   `controller.supply_voltage`;
 //! - `plant` (`Quadrotor` / `SixMotor`).
 //!
@@ -65,10 +74,31 @@ impl VehicleKind {
             VehicleKind::SixMotor => "SixMotor",
         }
     }
-    pub fn controller_model(self) -> &'static str {
-        match self {
+    /// The controller FMU flying `law`: the generic controller starts at "cascaded", its
+    /// `_thesis_law` variant at "thesis" (each at the vehicle's preset).
+    pub fn controller_model(self, law: &str) -> String {
+        let generic = match self {
             VehicleKind::Quadrotor => "QuadController",
             VehicleKind::SixMotor => "SixMotorController",
+        };
+        match law {
+            "thesis" => format!("{generic}_thesis_law"),
+            _ => generic.to_string(),
+        }
+    }
+    /// The Motor FMU whose start values are the vehicle's motor (the generic Motor's are
+    /// syma-x5c's, the quadrotor's preset).
+    pub fn motor_model(self) -> &'static str {
+        match self {
+            VehicleKind::Quadrotor => "Motor",
+            VehicleKind::SixMotor => "Motor_six_motor",
+        }
+    }
+    /// The Battery FMU whose start values are the vehicle's pack.
+    pub fn battery_model(self) -> &'static str {
+        match self {
+            VehicleKind::Quadrotor => "Battery",
+            VehicleKind::SixMotor => "Battery_six_motor",
         }
     }
 }
@@ -133,12 +163,14 @@ pub fn step_tests() -> Vec<StepSpec> {
         .collect()
 }
 
-/// A value in a parameter binding.
+/// A value in a parameter binding. There is no String binding: every component is an FMU
+/// whose String parameters (`preset`, `law`) start at the values the system needs (the
+/// per-vehicle and thesis-law FMUs), because some hosts set no String parameter from an SSP
+/// (fmpy's `simulate_ssp`).
 #[derive(Debug, Clone, PartialEq)]
 pub enum Param {
     Real(f64),
     Integer(i64),
-    Str(String),
 }
 
 /// A component of a shipped system.
@@ -148,7 +180,7 @@ pub struct Comp {
     /// The FMU's model name (`target/fmu/<model>.fmu`).
     pub model: String,
     pub parameters: Vec<(String, Param)>,
-    /// Connectors: (name, kind "input"/"output"/"parameter", type "Real"/"String").
+    /// Connectors: (name, kind "input"/"output"/"parameter", type "Real"/"Integer").
     pub connectors: Vec<(String, &'static str, &'static str)>,
 }
 
@@ -227,11 +259,8 @@ fn closed_loop(
     let c = |a: &str, b: &str, d: &str, e: &str| {
         (a.to_string(), b.to_string(), d.to_string(), e.to_string())
     };
-    // Controller.
-    let mut ctrl_conn: Vec<(String, &str, &str)> = vec![
-        ("preset".into(), "parameter", "String"),
-        ("law".into(), "parameter", "String"),
-    ];
+    // Controller: its FMU starts at the vehicle's preset and at `law`.
+    let mut ctrl_conn: Vec<(String, &str, &str)> = Vec::new();
     for s in STATE.iter().chain(REFS.iter()) {
         ctrl_conn.push((s.to_string(), "input", "Real"));
     }
@@ -241,29 +270,24 @@ fn closed_loop(
     }
     components.push(Comp {
         name: "controller".into(),
-        model: vehicle.controller_model().into(),
-        parameters: vec![
-            ("preset".into(), Param::Str(preset.into())),
-            ("law".into(), Param::Str(law.into())),
-        ],
+        model: vehicle.controller_model(law),
+        parameters: Vec::new(),
         connectors: ctrl_conn,
     });
     for r in REFS {
         conn.push(c(&src, r, "controller", r));
     }
-    // Motors.
+    // Motors: their FMU starts at the vehicle's preset.
     for i in 1..=n {
         components.push(Comp {
             name: format!("motor_{i}"),
-            model: "Motor".into(),
+            model: vehicle.motor_model().into(),
             // Motor i drives rotor i: its propeller is that rotor's, overrides included.
             parameters: vec![
-                ("preset".into(), Param::Str(preset.into())),
                 ("rotor".into(), Param::Integer(i as i64)),
                 ("rotor_speed_start".into(), Param::Real(start_speeds[i - 1])),
             ],
             connectors: vec![
-                ("preset".into(), "parameter", "String"),
                 ("rotor".into(), "parameter", "Integer"),
                 ("rotor_speed_start".into(), "parameter", "Real"),
                 ("voltage".into(), "input", "Real"),
@@ -281,24 +305,21 @@ fn closed_loop(
         conn.push(c(&m, "rotor_speed", "plant", &format!("rotor_speed_{i}")));
         conn.push(c(&m, "supply_current", "battery", &format!("current_{i}")));
     }
-    // Battery.
-    let mut bat_conn: Vec<(String, &str, &str)> = vec![("preset".into(), "parameter", "String")];
+    // Battery: its FMU starts at the vehicle's preset.
+    let mut bat_conn: Vec<(String, &str, &str)> = Vec::new();
     for i in 1..=n {
         bat_conn.push((format!("current_{i}"), "input", "Real"));
     }
     bat_conn.push(("voltage".into(), "output", "Real"));
     components.push(Comp {
         name: "battery".into(),
-        model: "Battery".into(),
-        parameters: vec![("preset".into(), Param::Str(preset.into()))],
+        model: vehicle.battery_model().into(),
+        parameters: Vec::new(),
         connectors: bat_conn,
     });
     conn.push(c("battery", "voltage", "controller", "supply_voltage"));
-    // Plant.
-    let mut plant_conn: Vec<(String, &str, &str)> = vec![
-        ("preset".into(), "parameter", "String"),
-        ("z_start".into(), "parameter", "Real"),
-    ];
+    // Plant: the generic plant starts at the vehicle's preset.
+    let mut plant_conn: Vec<(String, &str, &str)> = vec![("z_start".into(), "parameter", "Real")];
     for i in 1..=n {
         plant_conn.push((format!("rotor_speed_{i}"), "input", "Real"));
     }
@@ -310,10 +331,7 @@ fn closed_loop(
     components.push(Comp {
         name: "plant".into(),
         model: vehicle.plant_model().into(),
-        parameters: vec![
-            ("preset".into(), Param::Str(preset.into())),
-            ("z_start".into(), Param::Real(z_start)),
-        ],
+        parameters: vec![("z_start".into(), Param::Real(z_start))],
         connectors: plant_conn,
     });
     for s in STATE {
@@ -525,9 +543,76 @@ fn real(v: f64) -> String {
     format!("{v:?}")
 }
 
-/// The `.ssd` text of a system, FMU sources as `<fmu_prefix><Model>.fmu`
-/// (`../target/fmu/` for `systems/`, `resources/` inside an `.ssp`).
+/// The `.ssd` text of a system in `systems/`: FMU sources as `<fmu_prefix><Model>.fmu`
+/// (`../target/fmu/`), parameters inline on each component.
 pub fn ssd_text(system: &SystemSpec, fmu_prefix: &str) -> String {
+    ssd_text_with(system, fmu_prefix, None)
+}
+
+/// The `.ssd` text of a system inside its `.ssp` ([`ssp_archive`]): FMU sources
+/// `resources/<Model>.fmu`, parameters inline on each component (libcosim reads those only)
+/// and the same values again in [`ssv_path`], bound on the system (our master reads both;
+/// a user of fmpy passes that file as `parameter_set`).
+pub fn archive_ssd_text(system: &SystemSpec) -> String {
+    let ssv = (!system_parameters(system).is_empty()).then(|| ssv_path(system));
+    ssd_text_with(system, "resources/", ssv.as_deref())
+}
+
+/// Where an archive keeps the system's parameter values: `resources/<system>.ssv`.
+pub fn ssv_path(system: &SystemSpec) -> String {
+    format!("resources/{}.ssv", system.name)
+}
+
+/// Every parameter binding of `system` by its name in the system, `component.variable`.
+pub fn system_parameters(system: &SystemSpec) -> Vec<(String, Param)> {
+    system
+        .components
+        .iter()
+        .flat_map(|c| {
+            c.parameters
+                .iter()
+                .map(move |(name, value)| (format!("{}.{name}", c.name), value.clone()))
+        })
+        .collect()
+}
+
+fn ssv_value(value: &Param) -> String {
+    match value {
+        Param::Real(v) => format!(r#"<ssv:Real value="{}"/>"#, real(*v)),
+        Param::Integer(v) => format!(r#"<ssv:Integer value="{v}"/>"#),
+    }
+}
+
+/// The SSP 1.0 `.ssv` (ParameterValues) of every binding of `system`, named
+/// `component.variable` as a binding on the system names them: what fmpy's
+/// `simulate_ssp(..., parameter_set=read_ssv(...))` applies, to each component by that prefix.
+pub fn ssv_text(system: &SystemSpec) -> String {
+    let mut o = String::new();
+    let _ = writeln!(o, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
+    let _ = writeln!(
+        o,
+        "<!-- Generated by experiments/src/shipped.rs (multirotor write-ssp); do not edit. -->"
+    );
+    let _ = writeln!(
+        o,
+        r#"<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="{}">"#,
+        xml_escape(&system.name)
+    );
+    let _ = writeln!(o, "  <ssv:Parameters>");
+    for (name, value) in system_parameters(system) {
+        let _ = writeln!(
+            o,
+            r#"    <ssv:Parameter name="{}">{}</ssv:Parameter>"#,
+            xml_escape(&name),
+            ssv_value(&value)
+        );
+    }
+    let _ = writeln!(o, "  </ssv:Parameters>");
+    let _ = writeln!(o, "</ssv:ParameterSet>");
+    o
+}
+
+fn ssd_text_with(system: &SystemSpec, fmu_prefix: &str, ssv: Option<&str>) -> String {
     let mut o = String::new();
     let _ = writeln!(o, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
     let _ = writeln!(
@@ -549,6 +634,17 @@ pub fn ssd_text(system: &SystemSpec, fmu_prefix: &str) -> String {
         xml_escape(&system.name)
     );
     let _ = writeln!(o, r#"  <ssd:System name="{}">"#, xml_escape(&system.name));
+    if let Some(ssv) = ssv {
+        // SSP 1.0: a system's bindings come before its elements and name each parameter
+        // `component.variable`.
+        let _ = writeln!(o, "    <ssd:ParameterBindings>");
+        let _ = writeln!(
+            o,
+            r#"      <ssd:ParameterBinding source="{}"/>"#,
+            xml_escape(ssv)
+        );
+        let _ = writeln!(o, "    </ssd:ParameterBindings>");
+    }
     let _ = writeln!(o, "    <ssd:Elements>");
     for comp in &system.components {
         let _ = writeln!(
@@ -575,11 +671,7 @@ pub fn ssd_text(system: &SystemSpec, fmu_prefix: &str) -> String {
             );
             let _ = writeln!(o, "                <ssv:Parameters>");
             for (name, value) in &comp.parameters {
-                let v = match value {
-                    Param::Real(v) => format!(r#"<ssv:Real value="{}"/>"#, real(*v)),
-                    Param::Integer(v) => format!(r#"<ssv:Integer value="{v}"/>"#),
-                    Param::Str(s) => format!(r#"<ssv:String value="{}"/>"#, xml_escape(s)),
-                };
+                let v = ssv_value(value);
                 let _ = writeln!(
                     o,
                     r#"                  <ssv:Parameter name="{name}">{v}</ssv:Parameter>"#
@@ -663,8 +755,12 @@ pub fn ssp_archive(system: &SystemSpec, fmu_dir: &Path, out: &Path) -> Result<()
     let opts = zip::write::SimpleFileOptions::default();
     let zerr = |e: zip::result::ZipError| Error::new(format!("{}: {e}", out.display()));
     z.start_file("SystemStructure.ssd", opts).map_err(zerr)?;
-    z.write_all(ssd_text(system, "resources/").as_bytes())
+    z.write_all(archive_ssd_text(system).as_bytes())
         .map_err(io)?;
+    if !system_parameters(system).is_empty() {
+        z.start_file(ssv_path(system), opts).map_err(zerr)?;
+        z.write_all(ssv_text(system).as_bytes()).map_err(io)?;
+    }
     let mut models: Vec<&str> = system.components.iter().map(|c| c.model.as_str()).collect();
     models.sort();
     models.dedup();
@@ -688,16 +784,15 @@ pub fn ssp_archive(system: &SystemSpec, fmu_dir: &Path, out: &Path) -> Result<()
 /// Writes every shipped system as a self-contained `<name>.ssp` into `out_dir` (FMUs from
 /// `fmu_dir`, as `cargo run --release -p fmu-build` writes them into `target/fmu/`).
 ///
-/// What other hosts read of an archive:
-/// - libcosim (OSP): the FMUs, the connections, the inline ParameterBindings (String values
-///   included) and the `osp:FixedStepAlgorithm` base step; it runs with no caller step.
-/// - fmpy's `simulate_ssp` (0.3): the FMUs and the connections only. It applies no
-///   ParameterBinding (inline or `.ssv`; only a caller's `parameter_set`, and no String
-///   values at all) and reads no DefaultExperiment (the caller passes stop time and step), so
-///   the FMUs run with their start values. [`bindings_differing_from_start_values`] names,
-///   per system, what fmpy therefore runs differently; the missions bind nothing but start
-///   values apart from each motor's rotor number (one preset propeller on every rotor, so
-///   the motors are alike).
+/// What other hosts read of an archive (no binding is a String: [`Param`]):
+/// - libcosim (OSP): the FMUs, the connections, the inline ParameterBindings of each
+///   component and the `osp:FixedStepAlgorithm` base step; it runs with no caller step. It
+///   reads no binding on the system, so the inline ones stay beside the `.ssv`.
+/// - fmpy's `simulate_ssp` (0.3): the FMUs and the connections. It applies no
+///   ParameterBinding of the `.ssd` and reads no DefaultExperiment; the caller passes stop
+///   time, step and `parameter_set=fmpy.ssp.ssd.read_ssv(archive, "resources/<name>.ssv")`
+///   ([`ssv_path`]), which it sets on every component, Real and Integer alike.
+/// - our master: the inline bindings, then the `.ssv` bound on the system (the same values).
 pub fn write_ssp_archives(fmu_dir: &Path, out_dir: &Path) -> Result<Vec<PathBuf>> {
     std::fs::create_dir_all(out_dir).map_err(|e| {
         Error::new(format!("cannot create {}: {e}", out_dir.display())).file(out_dir)
@@ -709,39 +804,4 @@ pub fn write_ssp_archives(fmu_dir: &Path, out_dir: &Path) -> Result<Vec<PathBuf>
         out.push(path);
     }
     Ok(out)
-}
-
-/// The parameter bindings of `system` that differ from the bound variable's start value,
-/// as `component.variable = bound (start start)`; `start_value(model, variable)` gives the
-/// start value as text (e.g. from the FMU's modelDescription.xml). A host that applies no
-/// bindings (fmpy's `simulate_ssp`) runs these with the start value instead.
-pub fn bindings_differing_from_start_values(
-    system: &SystemSpec,
-    start_value: &dyn Fn(&str, &str) -> Option<String>,
-) -> Vec<String> {
-    let mut out = Vec::new();
-    for comp in &system.components {
-        for (name, bound) in &comp.parameters {
-            let start = start_value(&comp.model, name);
-            let same = match (bound, start.as_deref()) {
-                (Param::Real(v), Some(s)) => s.parse::<f64>().is_ok_and(|s| s == *v),
-                (Param::Integer(v), Some(s)) => s.parse::<i64>().is_ok_and(|s| s == *v),
-                (Param::Str(v), Some(s)) => v == s,
-                (_, None) => false,
-            };
-            if !same {
-                let bound = match bound {
-                    Param::Real(v) => real(*v),
-                    Param::Integer(v) => v.to_string(),
-                    Param::Str(v) => format!("{v:?}"),
-                };
-                out.push(format!(
-                    "{}.{name} = {bound} (start {})",
-                    comp.name,
-                    start.as_deref().unwrap_or("none")
-                ));
-            }
-        }
-    }
-    out
 }
