@@ -82,8 +82,8 @@ fn precedence(definition: &ModelDefinition) -> String {
 every parameter the host does not set takes the named preset's number. The start values in this modelDescription are the numbers of <code>{default}</code>. \
 A host that writes every start value (PyFMI and several Modelica tools do) therefore flies <code>{default}</code>'s numbers even when it names another preset: \
 the plant, motor and battery FMUs then log a warning naming the parameters set to <code>{default}</code>'s start values. For another vehicle, \
-leave those parameters unset, or use the vehicle's own plant and motor FMUs (<code>fmu-build --preset NAME</code> writes \
-<code>Quadrotor_&lt;preset&gt;.fmu</code> and <code>Motor_&lt;preset&gt;.fmu</code>, whose start values are that preset's numbers). \
+leave those parameters unset, or use the vehicle's own FMUs (<code>fmu-build --preset NAME</code> writes \
+<code>Quadrotor_&lt;preset&gt;.fmu</code>, <code>Motor_&lt;preset&gt;.fmu</code> and for the six-motor vehicle <code>Battery_six_motor.fmu</code>, whose start values are that preset's numbers). \
 After initialisation every parameter reads back the value in use.</p>\n"
     )
 }
