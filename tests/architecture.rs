@@ -37,7 +37,9 @@ const ALLOWED_WORKSPACE_DEPENDENCIES: &[(&str, &[&str])] = &[
             "cosim",
         ],
     ),
-    ("multirotor-test-kit", &[]),
+    // The master only through the kit's `readers` feature, which the master's tests and the
+    // fuzz targets enable: every other crate's tests build the kit without it.
+    ("multirotor-test-kit", &["cosim"]),
 ];
 
 /// Crates for tests only: every workspace crate may take them as a dev-dependency, and no

@@ -1,7 +1,6 @@
-//! Arbitrary bytes into the master's readers (master/tests/robust/readers.rs: ssd).
+//! Arbitrary bytes into the master's readers (the test kit's `readers`: ssd).
 #![no_main]
-#[path = "../../master/tests/robust/readers.rs"]
-mod readers;
+use multirotor_test_kit::readers;
 libfuzzer_sys::fuzz_target!(|data: &[u8]| {
     let dir = std::env::temp_dir().join(format!("fuzz-ssd-{}", std::process::id()));
     readers::ssd(data, &dir);

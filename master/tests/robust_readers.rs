@@ -1,14 +1,12 @@
 //! Seeded fuzzing of the master's readers with mutated real inputs (the shipped `.ssd`
 //! systems, `master/tests/data`, `modelDescription/*.xml`, real `.fmu`/`.ssp` archives) and
 //! random bytes: every input gives Ok or a named error, no panic, nothing written outside
-//! the scratch folder. The cases are in `robust/readers.rs`, shared with the libFuzzer
-//! targets of `fuzz/`. `ROBUST_FUZZ_RUNS=N` sets the mutations per seed file (default 40).
-
-#[path = "robust/readers.rs"]
-mod readers;
+//! the scratch folder. The cases are the test kit's `readers` module, shared with the
+//! libFuzzer targets of `fuzz/`. `ROBUST_FUZZ_RUNS=N` sets the mutations per seed file
+//! (default 40).
 
 use multirotor_test_kit::master::scratch;
-use readers::Mutator;
+use multirotor_test_kit::readers::{self, Mutator};
 use std::path::PathBuf;
 
 fn runs() -> usize {
@@ -46,7 +44,7 @@ fn mutated_ssd_and_ssv_files_are_refused_by_name_or_read() {
     }
     for _ in 0..runs() {
         let len = m.below(400);
-        let junk: Vec<u8> = (0..len).map(|_| m.next() as u8).collect();
+        let junk: Vec<u8> = (0..len).map(|_| m.next_u64() as u8).collect();
         readers::ssd(&junk, &dir.join("case"));
         n += 1;
     }

@@ -11,8 +11,12 @@
 //!   tools, the pythonfmu test FMUs, SSP archives, the `cosim` binary, CSV results.
 //! - [`fmi`]: a hostile FMI 2.0 host over the FMU library's C ABI (fuzzed call sequences, a
 //!   plain host, serialized states).
+//! - `readers` (feature `readers`): arbitrary bytes into the master's readers, for its
+//!   robustness test and the fuzz targets.
 
 pub mod fmi;
 pub mod master;
 pub mod paths;
 pub mod prerequisite;
+#[cfg(feature = "readers")]
+pub mod readers;

@@ -1,9 +1,9 @@
 //! Arbitrary bytes into the master's readers: the SSP `.ssd`/`.ssv` reader, an FMU whose
 //! `modelDescription.xml` is the bytes (read by our XML check, then by the `fmi` importer),
 //! and the archive unpacker. Shared by the seeded test `master/tests/robust_readers.rs` and
-//! the libFuzzer targets in `fuzz/`. Each function must return (Ok or a named error), never
+//! the libFuzzer targets in `fuzz/`, through the kit's `readers` feature (which alone makes
+//! the kit depend on the master). Each function must return (Ok or a named error), never
 //! panic, never write outside its scratch folder.
-#![allow(dead_code)]
 
 use cosim::{ComponentDescription, Limits, Options, System, SystemDescription};
 use std::io::Write;
@@ -152,7 +152,7 @@ fn walk(d: &Path) {
 pub struct Mutator(pub u64);
 
 impl Mutator {
-    pub fn next(&mut self) -> u64 {
+    pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
@@ -160,7 +160,7 @@ impl Mutator {
         z ^ (z >> 31)
     }
     pub fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
+        (self.next_u64() % n.max(1) as u64) as usize
     }
     pub fn mutate(&mut self, seed: &[u8]) -> Vec<u8> {
         const TOKENS: &[&[u8]] = &[
@@ -225,7 +225,7 @@ impl Mutator {
                 }
                 _ if len > 0 => {
                     let i = self.below(len);
-                    v[i] = self.next() as u8;
+                    v[i] = self.next_u64() as u8;
                 }
                 _ => {}
             }
