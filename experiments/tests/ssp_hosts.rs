@@ -402,10 +402,11 @@ fn the_six_motor_mission_archive_flies_to_b_in_fmpy_and_libcosim_as_in_ours() {
     agree(runs, "plant.psi", 2.6e-2, 4.2e-3);
 }
 
-/// What fmpy cannot apply from an archive: nothing. Read with fmpy's own reader, every
-/// archive binds no String, binds its `.ssv` on the system, and that file holds exactly its
-/// inline bindings by the names `simulate_ssp` matches (`component.variable`), each naming a
-/// parameter of its component's FMU.
+/// What fmpy cannot apply from an archive: nothing. Read with fmpy's own reader (which
+/// validates the `.ssd` and the `.ssv` against the SSP 1.0 schemas), every archive binds no
+/// String, binds its `.ssv` on the system, and that file holds exactly its inline bindings by
+/// the names `simulate_ssp` matches (`component.variable`), each naming a parameter of its
+/// component's FMU of the bound type.
 #[test]
 fn fmpy_drops_no_binding_of_any_shipped_archive() {
     let Some(py) = python() else {
