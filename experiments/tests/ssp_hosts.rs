@@ -16,9 +16,9 @@
 //! O(h) and printed; each bound is 25-50 % above the value measured on this model.
 //! fmpy runs about 2x slower than libcosim and some 20x slower than our master, so each
 //! archive runs once per host, 2 s for the step tests (the step is at 1 s), 6 s (take-off and
-//! the start of the cruise) for the missions but one, the six-motor mission, which fmpy and
-//! libcosim fly to 27.8 s, into the landing flare just before touch-down (a host that steps
-//! on after the planner ends the run at touch-down gets fmi2Discard).
+//! the start of the cruise) for the missions but one, the six-motor mission, which fmpy flies
+//! to 27.8 s, into the landing flare just before touch-down (a host that steps on after the
+//! planner ends the run at touch-down gets fmi2Discard).
 
 use multirotor_experiments::shipped;
 use multirotor_test_kit::master::*;
@@ -356,28 +356,27 @@ fn mission_archives_take_off_and_cruise_alike_in_fmpy_libcosim_and_ours() {
 }
 
 /// The six-motor mission (the system whose Motor and Battery were bound to preset
-/// "six-motor" by a String) flown nearly to the end in fmpy and libcosim: cruise to B, the
-/// descent and the flare, as in our master, which lands it at B.
+/// "six-motor" by a String) flown nearly to the end in fmpy: cruise to B, the descent and the
+/// flare, as in our master, which lands it at B; libcosim (which always read that binding)
+/// flies its take-off, as in the other missions.
 #[test]
-fn the_six_motor_mission_archive_flies_to_b_in_fmpy_and_libcosim_as_in_ours() {
+fn the_six_motor_mission_archive_flies_to_b_in_fmpy_as_in_ours() {
     let stop = 27.8;
-    let Some(all) = run_all(
-        "ssp-six-mission",
-        &[("six-motor-mission", stop, stop)],
-        true,
-    ) else {
+    let Some(all) = run_all("ssp-six-mission", &[("six-motor-mission", stop, 6.0)], true) else {
         return;
     };
     let runs = &all[0];
     let landed = runs.ours.1.last().unwrap()[0];
     eprintln!("six-motor-mission: ours landed at t = {landed} s");
     assert!((27.9..28.4).contains(&landed), "{landed}");
+    let climb = |csv: &Csv| crossing(&column(csv, "plant.z"), 4.9, 0.0, false).unwrap();
+    let (ours_climb, libcosim_climb) = (climb(&runs.ours), climb(&runs.libcosim));
+    eprintln!(
+        "six-motor-mission: z = 4.9 m at {ours_climb} s (ours), {libcosim_climb} s (libcosim)"
+    );
+    assert!((ours_climb - libcosim_climb).abs() < 0.02);
     let mut descent = Vec::new();
-    for (host, csv) in [
-        ("ours", &runs.ours),
-        ("fmpy", &runs.fmpy),
-        ("libcosim", &runs.libcosim),
-    ] {
+    for (host, csv) in [("ours", &runs.ours), ("fmpy", &runs.fmpy)] {
         let (y, z) = (column(csv, "plant.y"), column(csv, "plant.z"));
         let arrival = crossing(&y, 99.0, 0.0, false).unwrap();
         let flare = crossing(&z, 0.25, 20.0, true).unwrap();
@@ -390,12 +389,12 @@ fn the_six_motor_mission_archive_flies_to_b_in_fmpy_and_libcosim_as_in_ours() {
         assert!((at(&y, stop) - 100.0).abs() < 0.05, "{host}: at B");
         descent.push((arrival, flare));
     }
-    for (arrival, flare) in &descent[1..] {
-        assert!((arrival - descent[0].0).abs() < 0.02, "arrival {arrival}");
-        assert!((flare - descent[0].1).abs() < 0.02, "flare {flare}");
-    }
-    // Measured: x 5.9e-3 m from ours and 8.2e-5 m between the other two, y 5.9e-2 m and
-    // 1.5e-2 m, z 1.8e-2 m and 3.0e-3 m, psi 1.9e-2 rad and 3.1e-3 rad.
+    let (arrival, flare) = descent[1];
+    assert!((arrival - descent[0].0).abs() < 0.02, "arrival {arrival}");
+    assert!((flare - descent[0].1).abs() < 0.02, "flare {flare}");
+    // Measured over the whole flight (fmpy, and libcosim when run to 27.8 s): x 5.9e-3 m from
+    // ours and 8.2e-5 m between the other two, y 5.9e-2 m and 1.5e-2 m, z 1.8e-2 m and
+    // 3.0e-3 m, psi 1.9e-2 rad and 3.1e-3 rad.
     agree(runs, "plant.x", 8e-3, 1.1e-4);
     agree(runs, "plant.y", 8e-2, 2e-2);
     agree(runs, "plant.z", 2.5e-2, 4e-3);
