@@ -366,13 +366,25 @@ impl Allocator {
     /// yaw exact (if possible) and keeps the largest part of the yaw demand that fits.
     /// The only allocation is the returned `W^2`; intermediate vectors live on the stack.
     pub fn allocate_prioritised(&self, demand: &[f64]) -> Allocation {
+        let mut speeds_squared = vec![0.0; self.rotor_count()];
+        let flags = self.allocate_prioritised_into(demand, &mut speeds_squared);
+        Allocation {
+            speeds_squared,
+            saturated: flags.saturated,
+            primary_saturated: flags.primary_saturated,
+            yaw_scale: flags.yaw_scale,
+        }
+    }
+
+    /// [`Allocator::allocate_prioritised`] into `x` (one entry per rotor: `W^2` on return),
+    /// without allocating: the same arithmetic, so the same bits.
+    pub(crate) fn allocate_prioritised_into(&self, demand: &[f64], x: &mut [f64]) -> Prioritised {
         let n = self.rotor_count();
-        let mut x = vec![0.0; n];
-        self.unbounded_into(demand, &mut x);
-        if self.inside(&x) {
-            self.clamp(&mut x);
-            return Allocation {
-                speeds_squared: x,
+        assert_eq!(x.len(), n, "one squared speed per rotor");
+        self.unbounded_into(demand, x);
+        if self.inside(x) {
+            self.clamp(x);
+            return Prioritised {
                 saturated: false,
                 primary_saturated: false,
                 yaw_scale: 1.0,
@@ -380,9 +392,8 @@ impl Allocator {
         }
         let Some(yaw) = self.index_of(WrenchAxis::Mz) else {
             // `x` is already `pinv(B) demand`, where the bounded allocation starts.
-            self.redistribute(demand, &mut x);
-            return Allocation {
-                speeds_squared: x,
+            self.redistribute(demand, x);
+            return Prioritised {
                 saturated: true,
                 primary_saturated: true,
                 yaw_scale: 1.0,
@@ -396,12 +407,11 @@ impl Allocator {
         if !self.inside(&base) {
             // Even without yaw the demand does not fit: keep the moments (and the pushers'
             // force) and give up thrust, as far as that helps; otherwise least squares.
-            if !self.with_thrust_adjusted(&without_yaw, &mut x) {
+            if !self.with_thrust_adjusted(&without_yaw, x) {
                 x.copy_from_slice(&base);
-                self.redistribute(&without_yaw, &mut x);
+                self.redistribute(&without_yaw, x);
             }
-            return Allocation {
-                speeds_squared: x,
+            return Prioritised {
                 saturated: true,
                 primary_saturated: true,
                 yaw_scale: 0.0,
@@ -429,14 +439,103 @@ impl Allocator {
         for i in 0..n {
             x[i] = base[i] + scale * yaw_part[i];
         }
-        self.clamp(&mut x);
-        Allocation {
-            speeds_squared: x,
+        self.clamp(x);
+        Prioritised {
             saturated: true,
             primary_saturated: false,
             yaw_scale: scale,
         }
     }
+}
+
+/// [`Allocator::allocate_prioritised_into`] for demands that differ in one entry only (the
+/// yaw torque a bisection searches), faster and with the same bits. `pinv(B) u` is the `gemv`
+/// of [`multiply_into`]: `y_i = a_i0 u_0`, then `y_i = a_ij u_j + y_i` column after column
+/// (nalgebra's `alpha a_ij u_j + beta y_i` with `alpha = beta = 1`, whose products by 1 are
+/// exact; IEEE addition commutes exactly, so `y_i += a_ij u_j` is the same). The columns before the varying one give the same partial sums for every value, so
+/// they are summed once; each value then costs the remaining columns. When that solution is
+/// inside the bounds it is the allocation (clamped, as `allocate_prioritised_into` does);
+/// otherwise the full allocation runs on the demand with that value.
+pub(crate) struct OneAxisSweep<'a> {
+    allocator: &'a Allocator,
+    axis: usize,
+    demand: Scratch<f64>,
+    /// The `gemv` partial sums over the columns before `axis` (unused when `axis` is 0).
+    prefix: Scratch<f64>,
+}
+
+impl<'a> OneAxisSweep<'a> {
+    pub(crate) fn new(allocator: &'a Allocator, demand: &[f64], axis: usize) -> Self {
+        let n = allocator.rotor_count();
+        assert_eq!(
+            demand.len(),
+            allocator.axes.len(),
+            "one demand per allocation axis"
+        );
+        assert!(
+            axis < demand.len(),
+            "the varying axis is one of the demand's"
+        );
+        let mut copy: Scratch<f64> = Scratch::new(demand.len(), 0.0);
+        copy.copy_from_slice(demand);
+        let mut prefix: Scratch<f64> = Scratch::new(n, 0.0);
+        let pinv = &allocator.pseudo_inverse;
+        for j in 0..axis {
+            for (i, y) in prefix.iter_mut().enumerate() {
+                let term = pinv[(i, j)] * demand[j];
+                *y = if j == 0 { term } else { term + *y };
+            }
+        }
+        OneAxisSweep {
+            allocator,
+            axis,
+            demand: copy,
+            prefix,
+        }
+    }
+
+    /// The allocation of the demand with `value` on the varying axis, into `x`.
+    pub(crate) fn allocate_into(&mut self, value: f64, x: &mut [f64]) -> Prioritised {
+        let allocator = self.allocator;
+        let pinv = &allocator.pseudo_inverse;
+        let (axis, k) = (self.axis, self.demand.len());
+        assert_eq!(
+            x.len(),
+            allocator.rotor_count(),
+            "one squared speed per rotor"
+        );
+        for (i, y) in x.iter_mut().enumerate() {
+            let term = pinv[(i, axis)] * value;
+            let mut sum = if axis == 0 {
+                term
+            } else {
+                term + self.prefix[i]
+            };
+            for j in axis + 1..k {
+                sum += pinv[(i, j)] * self.demand[j];
+            }
+            *y = sum;
+        }
+        if allocator.inside(x) {
+            allocator.clamp(x);
+            return Prioritised {
+                saturated: false,
+                primary_saturated: false,
+                yaw_scale: 1.0,
+            };
+        }
+        self.demand[axis] = value;
+        allocator.allocate_prioritised_into(&self.demand, x)
+    }
+}
+
+/// What [`Allocator::allocate_prioritised_into`] reports besides `W^2`: the flags and the
+/// yaw scale of [`Allocation`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Prioritised {
+    pub saturated: bool,
+    pub primary_saturated: bool,
+    pub yaw_scale: f64,
 }
 
 impl Allocator {
@@ -497,7 +596,7 @@ fn multiply_into(matrix: &DMatrix<f64>, v: &[f64], out: &mut [f64]) {
 
 /// A scratch slice of `len` values: on the stack up to [`Scratch::STACK`] entries (every
 /// shipped vehicle has 4 or 6 rotors and at most 6 demand axes), on the heap beyond.
-struct Scratch<T: Copy> {
+pub(crate) struct Scratch<T: Copy> {
     stack: [T; Scratch::<f64>::STACK],
     heap: Vec<T>,
     len: usize,
@@ -508,7 +607,7 @@ impl Scratch<f64> {
 }
 
 impl<T: Copy> Scratch<T> {
-    fn new(len: usize, fill: T) -> Self {
+    pub(crate) fn new(len: usize, fill: T) -> Self {
         Scratch {
             stack: [fill; Scratch::<f64>::STACK],
             heap: if len > Scratch::<f64>::STACK {
@@ -560,4 +659,78 @@ pub fn pusher_capacity_n(airframe: &Airframe) -> f64 {
         .filter(|r| r.axis.x > 0.5)
         .map(|r| r.thrust_coefficient_n_s2 * r.max_speed_rad_s * r.max_speed_rad_s * r.axis.x)
         .sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The sweep's allocations are [`Allocator::allocate_prioritised`]'s bit for bit (the
+    /// controllers' commands, and so every flight, must not move): for every vehicle, every
+    /// axis as the varying one, and demands from hover to far beyond the rotors' bounds
+    /// (so that both the fast path and the full allocation answer). The partial sums reuse
+    /// `gemv`'s order; an order that rounds differently shows in the last bits, which a
+    /// comparison of the same products summed from the last column first confirms here.
+    #[test]
+    fn one_axis_sweep_allocates_as_allocate_prioritised_bit_for_bit() {
+        let mut compared = (0, 0);
+        let mut order_shows = false;
+        for name in ["thesis-quad", "six-motor", "crazyflie21-brushed"] {
+            let vehicle = crate::Preset::shipped(name).unwrap().build().unwrap();
+            let allocator = Allocator::new(
+                &vehicle.airframe,
+                &Allocator::vehicle_axes(&vehicle.airframe),
+            )
+            .unwrap();
+            let n = allocator.rotor_count();
+            let k = allocator.axes().len();
+            let weight_n = vehicle.airframe.mass_kg * 9.81;
+            let arm = 0.05 * weight_n;
+            for trial in 0..200u64 {
+                let draw = |i: u64| crate::random::standard_normal(3, trial, i);
+                // Scale 0.2 .. 5 times hover: well inside, and saturated on every side.
+                let spread = 0.2 * 25f64.powf(crate::random::uniform(4, trial, 0));
+                let demand: Vec<f64> = allocator
+                    .axes()
+                    .iter()
+                    .enumerate()
+                    .map(|(j, axis)| match axis {
+                        WrenchAxis::Fz => weight_n * (1.0 + 0.3 * spread * draw(j as u64)),
+                        WrenchAxis::Fx => 0.1 * weight_n * spread * draw(j as u64),
+                        _ => arm * spread * draw(j as u64),
+                    })
+                    .collect();
+                for axis in 0..k {
+                    let mut sweep = OneAxisSweep::new(&allocator, &demand, axis);
+                    let mut x = vec![f64::NAN; n];
+                    for m in 0..4u64 {
+                        let value = demand[axis] * (1.0 + 0.5 * draw(10 + m));
+                        let flags = sweep.allocate_into(value, &mut x);
+                        let mut changed = demand.clone();
+                        changed[axis] = value;
+                        let expected = allocator.allocate_prioritised(&changed);
+                        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                        assert_eq!(bits(&x), bits(&expected.speeds_squared), "{name} {trial}");
+                        assert_eq!(flags.saturated, expected.saturated);
+                        assert_eq!(flags.primary_saturated, expected.primary_saturated);
+                        assert_eq!(flags.yaw_scale.to_bits(), expected.yaw_scale.to_bits());
+                        if expected.saturated {
+                            compared.1 += 1;
+                        } else {
+                            compared.0 += 1;
+                        }
+                        let unbounded = allocator.unbounded(&changed);
+                        for (i, y) in unbounded.iter().enumerate() {
+                            let reversed = (0..k).rev().fold(0.0, |s, j| {
+                                allocator.pseudo_inverse[(i, j)] * changed[j] + s
+                            });
+                            order_shows |= reversed.to_bits() != y.to_bits();
+                        }
+                    }
+                }
+            }
+        }
+        assert!(compared.0 > 500 && compared.1 > 500, "{compared:?}");
+        assert!(order_shows);
+    }
 }

@@ -19,6 +19,7 @@ pub mod flight_computer;
 pub mod thesis;
 
 pub use allocation::{Allocation, Allocator, WrenchAxis};
+use allocation::{OneAxisSweep, Scratch};
 pub use cascaded::{CascadedController, CascadedGains};
 pub use flight_computer::{FlightComputer, SUPPLY_FILTER_TIME_CONSTANT_S};
 pub use thesis::{
@@ -271,15 +272,16 @@ impl RotorMomentum {
 
     /// The yaw torque the step's spin-up reaction adds when `speeds_rad_s` are commanded
     /// for a step of `dt_s`: `r = -(h_next - h) / dt` about z, `h_next - h = g (h(W) - h)`.
-    fn yaw_reaction(&self, speeds_rad_s: &[f64], dt_s: f64) -> f64 {
-        let per_momentum = self.lag_gain(dt_s) / dt_s;
+    /// `per_momentum` is `g / dt` ([`RotorMomentum::lag_gain`] over `dt_s`), the same for
+    /// every allocation of a step.
+    fn yaw_reaction(&self, speeds_rad_s: impl Iterator<Item = f64>, per_momentum: f64) -> f64 {
         -per_momentum
             * self
                 .momentum_per_speed
                 .iter()
                 .zip(speeds_rad_s)
                 .zip(&self.last_speeds_rad_s)
-                .map(|((per_speed, &speed), &last)| per_speed.z * (speed.max(0.0) - last.max(0.0)))
+                .map(|((per_speed, speed), &last)| per_speed.z * (speed.max(0.0) - last.max(0.0)))
                 .sum::<f64>()
     }
 
@@ -289,6 +291,10 @@ impl RotorMomentum {
     /// sped up for more yaw torque spins the other way to the body's turn), so
     /// `T + r(W(T))` is increasing and its root lies between `tau` and `tau - r(W(tau))`; it
     /// is found by bisection, a fixed number of steps (the same bits in every host).
+    ///
+    /// The bisection's allocations go to one buffer on the stack and their speeds are taken
+    /// as [`Allocation::speeds`] takes them (`sqrt` of `max(W^2, 0)`), so that a control
+    /// period allocates only the returned `W^2`.
     pub(crate) fn allocate(&self, allocator: &Allocator, demand: &[f64], dt_s: f64) -> Allocation {
         let first = allocator.allocate_prioritised(demand);
         let Some(yaw) = allocator.index_of(WrenchAxis::Mz) else {
@@ -299,8 +305,12 @@ impl RotorMomentum {
         if !(dt_s > 0.0) || self.last_speeds_rad_s.iter().all(|&w| w == 0.0) {
             return first;
         }
+        let per_momentum = self.lag_gain(dt_s) / dt_s;
         let tau = demand[yaw];
-        let reaction = self.yaw_reaction(&first.speeds(), dt_s);
+        let reaction = self.yaw_reaction(
+            first.speeds_squared.iter().map(|w2| w2.max(0.0).sqrt()),
+            per_momentum,
+        );
         if reaction == 0.0 {
             return first;
         }
@@ -311,13 +321,13 @@ impl RotorMomentum {
         } else {
             (tau, tau - reaction)
         };
+        let mut squared: Scratch<f64> = Scratch::new(allocator.rotor_count(), 0.0);
+        let mut sweep = OneAxisSweep::new(allocator, demand, yaw);
         for _ in 0..REACTION_BISECTIONS {
             let mid = 0.5 * (low + high);
-            adjusted[yaw] = mid;
-            let speeds = allocator
-                .allocate_prioritised(&adjusted[..demand.len()])
-                .speeds();
-            if mid + self.yaw_reaction(&speeds, dt_s) > tau {
+            sweep.allocate_into(mid, &mut squared);
+            let speeds = squared.iter().map(|w2| w2.max(0.0).sqrt());
+            if mid + self.yaw_reaction(speeds, per_momentum) > tau {
                 high = mid;
             } else {
                 low = mid;
