@@ -322,12 +322,17 @@ impl RotorMomentum {
             (tau, tau - reaction)
         };
         let mut squared: Scratch<f64> = Scratch::new(allocator.rotor_count(), 0.0);
+        let mut speeds: Scratch<f64> = Scratch::new(allocator.rotor_count(), 0.0);
         let mut sweep = OneAxisSweep::new(allocator, demand, yaw);
         for _ in 0..REACTION_BISECTIONS {
             let mid = 0.5 * (low + high);
             sweep.allocate_into(mid, &mut squared);
-            let speeds = squared.iter().map(|w2| w2.max(0.0).sqrt());
-            if mid + self.yaw_reaction(speeds, per_momentum) > tau {
+            // The square roots in a loop of their own, which the compiler vectorises (each
+            // is correctly rounded either way); the sum keeps its order.
+            for (speed, w2) in speeds.iter_mut().zip(squared.iter()) {
+                *speed = w2.max(0.0).sqrt();
+            }
+            if mid + self.yaw_reaction(speeds.iter().copied(), per_momentum) > tau {
                 high = mid;
             } else {
                 low = mid;
