@@ -462,6 +462,9 @@ pub(crate) struct OneAxisSweep<'a> {
     demand: Scratch<f64>,
     /// The `gemv` partial sums over the columns before `axis` (unused when `axis` is 0).
     prefix: Scratch<f64>,
+    /// The bounds of [`Allocator::inside`], `-1e-12 u` and `u (1 + 1e-12)` per rotor.
+    inside_low: Scratch<f64>,
+    inside_high: Scratch<f64>,
 }
 
 impl<'a> OneAxisSweep<'a> {
@@ -486,37 +489,60 @@ impl<'a> OneAxisSweep<'a> {
                 *y = if j == 0 { term } else { term + *y };
             }
         }
+        let mut inside_low: Scratch<f64> = Scratch::new(n, 0.0);
+        let mut inside_high: Scratch<f64> = Scratch::new(n, 0.0);
+        for ((low, high), u) in inside_low
+            .iter_mut()
+            .zip(inside_high.iter_mut())
+            .zip(&allocator.upper)
+        {
+            *low = -1e-12 * u;
+            *high = u * (1.0 + 1e-12);
+        }
         OneAxisSweep {
             allocator,
             axis,
             demand: copy,
             prefix,
+            inside_low,
+            inside_high,
         }
     }
 
     /// The allocation of the demand with `value` on the varying axis, into `x`.
     pub(crate) fn allocate_into(&mut self, value: f64, x: &mut [f64]) -> Prioritised {
         let allocator = self.allocator;
-        let pinv = &allocator.pseudo_inverse;
-        let (axis, k) = (self.axis, self.demand.len());
-        assert_eq!(
-            x.len(),
-            allocator.rotor_count(),
-            "one squared speed per rotor"
-        );
-        for (i, y) in x.iter_mut().enumerate() {
-            let term = pinv[(i, axis)] * value;
-            let mut sum = if axis == 0 {
-                term
-            } else {
-                term + self.prefix[i]
-            };
-            for j in axis + 1..k {
-                sum += pinv[(i, j)] * self.demand[j];
+        let (axis, k, n) = (self.axis, self.demand.len(), x.len());
+        assert_eq!(n, allocator.rotor_count(), "one squared speed per rotor");
+        // Column-major storage: column `j` of `pinv` is `data[j n..(j + 1) n]`.
+        let data = allocator.pseudo_inverse.as_slice();
+        let column = &data[axis * n..(axis + 1) * n];
+        if axis == 0 {
+            for (y, a) in x.iter_mut().zip(column) {
+                *y = a * value;
             }
-            *y = sum;
+        } else {
+            for ((y, a), partial) in x.iter_mut().zip(column).zip(self.prefix.iter()) {
+                *y = a * value + partial;
+            }
         }
-        if allocator.inside(x) {
+        for j in axis + 1..k {
+            let entry = self.demand[j];
+            for (y, a) in x.iter_mut().zip(&data[j * n..(j + 1) * n]) {
+                *y += a * entry;
+            }
+        }
+        // [`Allocator::inside`] on the bounds formed once, every rotor tested (no early
+        // exit, so the loop has no branch per rotor).
+        let mut inside = true;
+        for ((v, low), high) in x
+            .iter()
+            .zip(self.inside_low.iter())
+            .zip(self.inside_high.iter())
+        {
+            inside &= *v >= *low && *v <= *high;
+        }
+        if inside {
             allocator.clamp(x);
             return Prioritised {
                 saturated: false,
