@@ -133,21 +133,47 @@ pub fn time_tolerance(t: f64) -> f64 {
 
 /// One FMU instance. The C ABI wraps exactly these methods; they can also be called
 /// directly from Rust (tests, tools).
+/// The run state of an instance: its place in the FMI state machine, its clock and the
+/// flags of its last step. An FMU state (fmi2GetFMUstate) holds a copy of it whole, and
+/// fmi2SetFMUstate puts that copy back whole, so a field added here travels both ways.
+/// The tolerance of fmi2SetupExperiment is not part of it (an FMU state has never carried
+/// it), nor whether the outputs need evaluating (a restored state evaluates them again).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct RunState {
+    pub(crate) state: State,
+    pub(crate) time: f64,
+    pub(crate) start_time: f64,
+    pub(crate) stop_time: Option<f64>,
+    pub(crate) last_successful_time: f64,
+    pub(crate) terminate_requested: bool,
+    pub(crate) last_step_status: Status,
+    pub(crate) init_dirty: bool,
+}
+
+impl RunState {
+    /// After fmi2Instantiate and fmi2Reset.
+    pub(crate) const INSTANTIATED: RunState = RunState {
+        state: State::Instantiated,
+        time: 0.0,
+        start_time: 0.0,
+        stop_time: None,
+        last_successful_time: 0.0,
+        terminate_requested: false,
+        last_step_status: Status::Ok,
+        init_dirty: true,
+    };
+}
+
 pub struct Instance {
     def: Arc<ModelDefinition>,
     construct: Constructor,
     model: Box<dyn DynModel>,
     values: Values,
     pub(crate) logger: Logger,
-    state: State,
-    time: f64,
-    start_time: f64,
-    stop_time: Option<f64>,
+    /// The state machine and the clock: what an FMU state saves and restores besides the
+    /// values and the model's own state (copied whole both ways).
+    run: RunState,
     tolerance: Option<f64>,
-    last_successful_time: f64,
-    terminate_requested: bool,
-    last_step_status: Status,
-    init_dirty: bool,
     /// Inputs were set in Step Mode since the outputs were last computed.
     outputs_dirty: bool,
     instance_name: String,
@@ -254,15 +280,8 @@ impl Instance {
             model,
             values,
             logger,
-            state: State::Instantiated,
-            time: 0.0,
-            start_time: 0.0,
-            stop_time: None,
+            run: RunState::INSTANTIATED,
             tolerance: None,
-            last_successful_time: 0.0,
-            terminate_requested: false,
-            last_step_status: Status::Ok,
-            init_dirty: true,
             outputs_dirty: false,
             instance_name: instance_name.to_string(),
             resource_location: resource_location.map(str::to_string),
@@ -292,10 +311,10 @@ impl Instance {
         &self.def
     }
     pub fn state(&self) -> State {
-        self.state
+        self.run.state
     }
     pub fn time(&self) -> f64 {
-        self.time
+        self.run.time
     }
     /// Current values (read-only; use the set functions to change them).
     pub fn values(&self) -> &Values {
@@ -312,7 +331,7 @@ impl Instance {
 
     fn sync_time(&mut self) {
         if let Some(vr) = self.def.independent_vr {
-            self.values.reals[vr as usize] = self.time;
+            self.values.reals[vr as usize] = self.run.time;
         }
     }
 
@@ -327,8 +346,8 @@ impl Instance {
     pub(crate) fn fail(&mut self, func: &str, msg: impl Display) -> Status {
         self.logger
             .emit(Status::Error, "logStatusError", &format!("{func}: {msg}"));
-        if self.state != State::Fatal {
-            self.state = State::Error;
+        if self.run.state != State::Fatal {
+            self.run.state = State::Error;
         }
         Status::Error
     }
@@ -388,7 +407,7 @@ impl Instance {
                 listed.join(", ")
             )
         };
-        let (output, t) = (variable(vr).name.clone(), self.time);
+        let (output, t) = (variable(vr).name.clone(), self.run.time);
         self.fail(
             func,
             format_args!("output {output} = {value} is not finite at t = {t} s: the model's arithmetic overflowed for its present parameters and inputs ({parameters})"),
@@ -399,7 +418,7 @@ impl Instance {
     pub(crate) fn fatal(&mut self, func: &str, msg: impl Display) -> Status {
         self.logger
             .emit(Status::Fatal, "logStatusFatal", &format!("{func}: {msg}"));
-        self.state = State::Fatal;
+        self.run.state = State::Fatal;
         Status::Fatal
     }
 
@@ -412,13 +431,13 @@ impl Instance {
 
     #[inline]
     pub(crate) fn check_state(&mut self, func: &str, allowed: u16) -> Result<(), Status> {
-        if allowed & self.state.bit() != 0 {
+        if allowed & self.run.state.bit() != 0 {
             Ok(())
-        } else if self.state == State::Fatal {
+        } else if self.run.state == State::Fatal {
             // Nothing but fmi2FreeInstance is meaningful; don't flood the log.
             Err(Status::Fatal)
         } else {
-            let s = self.state.name();
+            let s = self.run.state.name();
             Err(self.fail(func, format_args!("call not allowed in state {s}")))
         }
     }
@@ -512,10 +531,10 @@ impl Instance {
             }
         }
         self.tolerance = tolerance;
-        self.start_time = start_time;
-        self.stop_time = stop_time;
-        self.time = start_time;
-        self.last_successful_time = start_time;
+        self.run.start_time = start_time;
+        self.run.stop_time = stop_time;
+        self.run.time = start_time;
+        self.run.last_successful_time = start_time;
         self.sync_time();
         Status::Ok
     }
@@ -530,8 +549,8 @@ impl Instance {
             Err(s) => s,
             Ok(Err(e)) => self.fail(F, e),
             Ok(Ok(())) => {
-                self.state = State::InitializationMode;
-                self.init_dirty = true;
+                self.run.state = State::InitializationMode;
+                self.run.init_dirty = true;
                 Status::Ok
             }
         }
@@ -548,9 +567,9 @@ impl Instance {
             Ok(Err(e)) => self.fail(F, e),
             Ok(Ok(())) if !self.outputs_finite() => self.non_finite_output(F),
             Ok(Ok(())) => {
-                self.state = State::StepComplete;
-                self.last_successful_time = self.time;
-                self.init_dirty = false;
+                self.run.state = State::StepComplete;
+                self.run.last_successful_time = self.run.time;
+                self.run.init_dirty = false;
                 self.outputs_dirty = false;
                 Status::Ok
             }
@@ -567,7 +586,7 @@ impl Instance {
             Err(s) => s,
             Ok(Err(e)) => self.fail(F, e),
             Ok(Ok(())) => {
-                self.state = State::Terminated;
+                self.run.state = State::Terminated;
                 Status::Ok
             }
         }
@@ -599,15 +618,8 @@ impl Instance {
                 self.model = m;
                 self.values = Values::from_start(self.def.clone());
                 self.outputs_dirty = false;
-                self.state = State::Instantiated;
-                self.time = 0.0;
-                self.start_time = 0.0;
-                self.stop_time = None;
+                self.run = RunState::INSTANTIATED;
                 self.tolerance = None;
-                self.last_successful_time = 0.0;
-                self.terminate_requested = false;
-                self.last_step_status = Status::Ok;
-                self.init_dirty = true;
                 self.sync_time();
                 Status::Ok
             }
@@ -635,16 +647,16 @@ impl Instance {
         if h <= 0.0 {
             return self.fail(F, format_args!("communicationStepSize {h} must be > 0"));
         }
-        let tol = time_tolerance(self.time);
-        if (tc - self.time).abs() > tol {
-            let t = self.time;
+        let tol = time_tolerance(self.run.time);
+        if (tc - self.run.time).abs() > tol {
+            let t = self.run.time;
             return self.fail(
                 F,
                 format_args!("currentCommunicationPoint {tc} does not match the FMU time {t} (tolerance {tol:e}); use fmi2SetFMUstate to go back in time"),
             );
         }
         let end = tc + h;
-        if let Some(stop) = self.stop_time {
+        if let Some(stop) = self.run.stop_time {
             if end > stop + time_tolerance(stop) {
                 return self.fail(
                     F,
@@ -652,7 +664,7 @@ impl Instance {
                 );
             }
         }
-        self.time = tc;
+        self.run.time = tc;
         self.sync_time();
         self.outputs_dirty = false;
         let out = match self.call_model(F, |m, v, l| m.do_step(tc, h, v, l)) {
@@ -667,14 +679,14 @@ impl Instance {
         };
         let status = match out {
             StepOutcome::Ok => {
-                self.time = end;
-                self.state = State::StepComplete;
+                self.run.time = end;
+                self.run.state = State::StepComplete;
                 Status::Ok
             }
             StepOutcome::Warning(w) => {
                 self.logger.warning(format_args!("{F}: {w}"));
-                self.time = end;
-                self.state = State::StepComplete;
+                self.run.time = end;
+                self.run.state = State::StepComplete;
                 Status::Warning
             }
             StepOutcome::Discard(msg) => {
@@ -683,7 +695,7 @@ impl Instance {
                     "logStatusDiscard",
                     format_args!("{F}: {msg}"),
                 );
-                self.state = State::StepFailed;
+                self.run.state = State::StepFailed;
                 Status::Discard
             }
             StepOutcome::Terminate(msg) => {
@@ -692,17 +704,17 @@ impl Instance {
                     "logStatusDiscard",
                     format_args!("{F}: model requests termination: {msg}"),
                 );
-                self.time = end;
-                self.terminate_requested = true;
-                self.state = State::StepFailed;
+                self.run.time = end;
+                self.run.terminate_requested = true;
+                self.run.state = State::StepFailed;
                 Status::Discard
             }
             StepOutcome::Error(msg) => return self.fail(F, msg),
         };
-        if matches!(status, Status::Ok | Status::Warning) || self.terminate_requested {
-            self.last_successful_time = self.time;
+        if matches!(status, Status::Ok | Status::Warning) || self.run.terminate_requested {
+            self.run.last_successful_time = self.run.time;
         }
-        self.last_step_status = status;
+        self.run.last_step_status = status;
         self.sync_time();
         status
     }
@@ -723,10 +735,10 @@ impl Instance {
             return Err(self.fail(func, format_args!("unknown fmi2StatusKind {kind}")));
         };
         Ok(match k {
-            StatusKind::DoStepStatus => StatusAnswer::Status(self.last_step_status),
+            StatusKind::DoStepStatus => StatusAnswer::Status(self.run.last_step_status),
             StatusKind::PendingStatus => StatusAnswer::String("no asynchronous step is running"),
-            StatusKind::LastSuccessfulTime => StatusAnswer::Real(self.last_successful_time),
-            StatusKind::Terminated => StatusAnswer::Boolean(self.terminate_requested),
+            StatusKind::LastSuccessfulTime => StatusAnswer::Real(self.run.last_successful_time),
+            StatusKind::Terminated => StatusAnswer::Boolean(self.run.terminate_requested),
         })
     }
 

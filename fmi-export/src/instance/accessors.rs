@@ -59,7 +59,7 @@ impl Instance {
     }
 
     fn set_phase(&self) -> SetPhase {
-        match self.state {
+        match self.run.state {
             State::Instantiated => SetPhase::Instantiated,
             State::InitializationMode => SetPhase::Initialization,
             _ => SetPhase::Step,
@@ -80,7 +80,7 @@ impl Instance {
     fn not_settable(&mut self, func: &str, p: usize) -> Status {
         let r = &self.def.variables[p];
         let why = describe(r);
-        let s = self.state.name();
+        let s = self.run.state.name();
         let name = r.var.name.clone();
         self.fail(
             func,
@@ -92,7 +92,7 @@ impl Instance {
     #[inline]
     fn prepare_get(&mut self, func: &str, t: VarType, vrs: &[u32]) -> Result<(), Status> {
         self.check_state(func, mask::GET)?;
-        let in_init = self.state == State::InitializationMode;
+        let in_init = self.run.state == State::InitializationMode;
         // Outside Initialization Mode only the value references need checking: one pass
         // over the indices; the per-variable loop (which names the bad one) when it fails.
         // A model with more than u32::MAX variables of a type only takes the loop below.
@@ -112,14 +112,14 @@ impl Instance {
                 }
             }
         }
-        if in_init && self.init_dirty {
+        if in_init && self.run.init_dirty {
             match self.call_model(func, |m, v, l| m.evaluate_initial(v, l))? {
                 Ok(()) if !self.outputs_finite() => return Err(self.non_finite_output(func)),
-                Ok(()) => self.init_dirty = false,
+                Ok(()) => self.run.init_dirty = false,
                 Err(e) => return Err(self.fail(func, e)),
             }
         }
-        if self.outputs_dirty && self.state == State::StepComplete {
+        if self.outputs_dirty && self.run.state == State::StepComplete {
             match self.call_model(func, |m, v, l| m.evaluate_outputs(v, l))? {
                 Ok(()) if !self.outputs_finite() => return Err(self.non_finite_output(func)),
                 Ok(()) => self.outputs_dirty = false,
@@ -168,7 +168,7 @@ impl Instance {
             .var
             .name
             .clone();
-        let state = self.state.name();
+        let state = self.run.state.name();
         self.logger.warning(format_args!(
             "{func}: variable \"{name}\" = {x} is not finite (state {state}: the values of a call that failed)"
         ));
@@ -329,10 +329,10 @@ impl Instance {
         for &vr in vrs {
             host_set[vr as usize] = true;
         }
-        if self.state == State::InitializationMode {
-            self.init_dirty = true;
+        if self.run.state == State::InitializationMode {
+            self.run.init_dirty = true;
         }
-        if self.state == State::StepComplete {
+        if self.run.state == State::StepComplete {
             self.outputs_dirty = true;
         }
         if self.logger.calls_enabled() {

@@ -4,7 +4,7 @@
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use super::accessors::range_check;
-use super::{mask, Instance, State};
+use super::{mask, Instance, RunState, State};
 use crate::description::ModelDefinition;
 use crate::status::Status;
 use crate::values::{StateReader, StateWriter, Values};
@@ -15,14 +15,8 @@ use crate::InstantiateContext;
 #[derive(Clone, Debug, PartialEq)]
 pub struct FmuState {
     pub(crate) guid: String,
-    pub(crate) state: State,
-    pub(crate) time: f64,
-    pub(crate) start_time: f64,
-    pub(crate) stop_time: Option<f64>,
-    pub(crate) last_successful_time: f64,
-    pub(crate) terminate_requested: bool,
-    pub(crate) last_step_status: Status,
-    pub(crate) init_dirty: bool,
+    /// The instance's [`RunState`], copied whole.
+    pub(crate) run: RunState,
     pub(crate) values: Values,
     pub(crate) model: Vec<u8>,
 }
@@ -73,14 +67,7 @@ impl Instance {
         }
         let fill = |s: &mut FmuState, me: &Self| {
             s.guid.clone_from(&me.def.guid);
-            s.state = me.state;
-            s.time = me.time;
-            s.start_time = me.start_time;
-            s.stop_time = me.stop_time;
-            s.last_successful_time = me.last_successful_time;
-            s.terminate_requested = me.terminate_requested;
-            s.last_step_status = me.last_step_status;
-            s.init_dirty = me.init_dirty;
+            s.run = me.run;
             s.values.clone_from(&me.values);
             s.model.clear();
             s.model.extend_from_slice(&scratch);
@@ -93,14 +80,7 @@ impl Instance {
             None => {
                 let mut s = FmuState {
                     guid: String::new(),
-                    state: self.state,
-                    time: 0.0,
-                    start_time: 0.0,
-                    stop_time: None,
-                    last_successful_time: 0.0,
-                    terminate_requested: false,
-                    last_step_status: Status::Ok,
-                    init_dirty: false,
+                    run: self.run,
                     values: self.values.clone(),
                     model: Vec::new(),
                 };
@@ -116,7 +96,7 @@ impl Instance {
     /// internal state.
     pub fn set_fmu_state(&mut self, s: &FmuState) -> Status {
         const F: &str = "fmi2SetFMUstate";
-        self.log_call(format_args!("{F}(time={})", s.time));
+        self.log_call(format_args!("{F}(time={})", s.run.time));
         if let Err(st) = self.check_state(F, mask::FMU_STATE) {
             return st;
         }
@@ -135,14 +115,7 @@ impl Instance {
             Ok(Ok(())) => {}
         }
         self.values.clone_from(&s.values);
-        self.state = s.state;
-        self.time = s.time;
-        self.start_time = s.start_time;
-        self.stop_time = s.stop_time;
-        self.last_successful_time = s.last_successful_time;
-        self.terminate_requested = s.terminate_requested;
-        self.last_step_status = s.last_step_status;
-        self.init_dirty = s.init_dirty;
+        self.run = s.run;
         // The restored outputs belong to the restored inputs; re-evaluating them on the next
         // get is harmless (the evaluation is a pure function of state and inputs).
         self.outputs_dirty = true;
@@ -194,7 +167,7 @@ impl Instance {
         };
         let construct = self.construct;
         let initialized = matches!(
-            image.state,
+            image.run.state,
             State::StepComplete | State::StepFailed | State::StepCanceled | State::Terminated
         );
         catch_unwind(AssertUnwindSafe(|| {
@@ -218,19 +191,19 @@ impl Instance {
 /// fmi2SetReal accepts them (with a warning there).
 fn check_restored_values(def: &ModelDefinition, image: &FmuState) -> Result<(), String> {
     for (what, t) in [
-        ("time", image.time),
-        ("startTime", image.start_time),
-        ("last successful time", image.last_successful_time),
+        ("time", image.run.time),
+        ("startTime", image.run.start_time),
+        ("last successful time", image.run.last_successful_time),
     ] {
         if !t.is_finite() {
             return Err(format!("its {what} {t} is not finite"));
         }
     }
-    if let Some(stop) = image.stop_time {
-        if stop.is_nan() || stop < image.start_time {
+    if let Some(stop) = image.run.stop_time {
+        if stop.is_nan() || stop < image.run.start_time {
             return Err(format!(
                 "its stopTime {stop} is before its startTime {}",
-                image.start_time
+                image.run.start_time
             ));
         }
     }
@@ -294,15 +267,16 @@ pub(crate) fn serialize_state(def: &ModelDefinition, s: &FmuState) -> Vec<u8> {
     let mut payload = Vec::with_capacity(64 + 8 * s.values.reals.len() + s.model.len());
     {
         let mut w = StateWriter::new(&mut payload);
-        w.u8(s.state as u8);
-        w.f64(s.time);
-        w.f64(s.start_time);
-        w.bool(s.stop_time.is_some());
-        w.f64(s.stop_time.unwrap_or(0.0));
-        w.f64(s.last_successful_time);
-        w.bool(s.terminate_requested);
-        w.i32(s.last_step_status as i32);
-        w.bool(s.init_dirty);
+        let run = &s.run;
+        w.u8(run.state as u8);
+        w.f64(run.time);
+        w.f64(run.start_time);
+        w.bool(run.stop_time.is_some());
+        w.f64(run.stop_time.unwrap_or(0.0));
+        w.f64(run.last_successful_time);
+        w.bool(run.terminate_requested);
+        w.i32(run.last_step_status as i32);
+        w.bool(run.init_dirty);
         s.values.write(&mut w);
         w.u32(s.model.len() as u32);
         w.bytes(&s.model);
@@ -389,14 +363,16 @@ pub(crate) fn deserialize_state(
     r.finish()?;
     Ok(FmuState {
         guid,
-        state,
-        time,
-        start_time,
-        stop_time: has_stop.then_some(stop),
-        last_successful_time,
-        terminate_requested,
-        last_step_status,
-        init_dirty,
+        run: RunState {
+            state,
+            time,
+            start_time,
+            stop_time: has_stop.then_some(stop),
+            last_successful_time,
+            terminate_requested,
+            last_step_status,
+            init_dirty,
+        },
         values,
         model,
     })
@@ -405,9 +381,108 @@ pub(crate) fn deserialize_state(
 impl FmuState {
     /// Simulation time of the snapshot.
     pub fn time(&self) -> f64 {
-        self.time
+        self.run.time
     }
     pub fn state(&self) -> State {
-        self.state
+        self.run.state
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{
+        Capabilities, FmuModel, Logger, ModelInfo, RealRef, StepOutcome, Values, Variable,
+    };
+
+    /// Publishes its time and asks to end the run once a step reaches t = 1 s.
+    struct EndsAtOneSecond {
+        y: RealRef,
+    }
+
+    impl FmuModel for EndsAtOneSecond {
+        fn info() -> ModelInfo {
+            let mut info = ModelInfo::new("EndsAtOneSecond", "EndsAtOneSecond");
+            info.capabilities = Capabilities {
+                can_get_and_set_fmu_state: true,
+                can_serialize_fmu_state: true,
+                ..Capabilities::default()
+            };
+            info
+        }
+        fn variables() -> Result<Vec<Variable>, String> {
+            Ok(vec![Variable::output("y").depends_on::<&str>(&[])])
+        }
+        fn new(ctx: &InstantiateContext) -> Result<Self, String> {
+            Ok(EndsAtOneSecond { y: ctx.real("y")? })
+        }
+        fn evaluate_initial(&mut self, values: &mut Values, _log: &Logger) -> Result<(), String> {
+            values.set_real(self.y, 0.0);
+            Ok(())
+        }
+        fn exit_initialization(&mut self, values: &mut Values, _: &Logger) -> Result<(), String> {
+            values.set_real(self.y, 0.0);
+            Ok(())
+        }
+        fn do_step(&mut self, t: f64, h: f64, values: &mut Values, _: &Logger) -> StepOutcome {
+            values.set_real(self.y, t + h);
+            if t + h >= 1.0 {
+                StepOutcome::Terminate("reached 1 s".into())
+            } else {
+                StepOutcome::Ok
+            }
+        }
+    }
+
+    /// A state taken in Initialization Mode, then a run that moves every run-state field
+    /// (reset, another experiment, a step that ends the run), then the state restored: the
+    /// instance's run state is the saved one, field for field, directly and through the
+    /// byte image. The fields are named one by one (no `..`), so a field added to
+    /// [`RunState`] does not compile here until the run below moves it too.
+    #[test]
+    fn a_restored_state_brings_back_every_run_state_field() {
+        let mut inst = Instance::new::<EndsAtOneSecond>("ends", None, false, None).unwrap();
+        assert_eq!(inst.setup_experiment(None, 0.25, Some(2.0)), Status::Ok);
+        assert_eq!(inst.enter_initialization_mode(), Status::Ok);
+        let saved = inst.get_fmu_state(None).unwrap().unwrap();
+        let bytes = inst.serialize_fmu_state(&saved).unwrap();
+        let before = inst.run;
+
+        assert_eq!(inst.reset(), Status::Ok);
+        assert_eq!(inst.setup_experiment(None, 0.75, None), Status::Ok);
+        assert_eq!(inst.enter_initialization_mode(), Status::Ok);
+        let y = inst.definition().variable("y").unwrap().vr;
+        let mut out = [f64::NAN];
+        assert_eq!(inst.get_real(&[y], &mut out), Status::Ok);
+        assert_eq!(inst.exit_initialization_mode(), Status::Ok);
+        assert_eq!(inst.do_step(0.75, 0.5, true), Status::Discard);
+
+        let RunState {
+            state,
+            time,
+            start_time,
+            stop_time,
+            last_successful_time,
+            terminate_requested,
+            last_step_status,
+            init_dirty,
+        } = inst.run;
+        assert_ne!(state, before.state);
+        assert_ne!(time, before.time);
+        assert_ne!(start_time, before.start_time);
+        assert_ne!(stop_time, before.stop_time);
+        assert_ne!(last_successful_time, before.last_successful_time);
+        assert_ne!(terminate_requested, before.terminate_requested);
+        assert_ne!(last_step_status, before.last_step_status);
+        assert_ne!(init_dirty, before.init_dirty);
+
+        assert_eq!(inst.set_fmu_state(&saved), Status::Ok);
+        assert_eq!(inst.run, before);
+
+        assert_eq!(inst.reset(), Status::Ok);
+        assert_eq!(inst.setup_experiment(None, 0.75, None), Status::Ok);
+        let image = inst.deserialize_fmu_state(&bytes).unwrap();
+        assert_eq!(inst.set_fmu_state(&image), Status::Ok);
+        assert_eq!(inst.run, before);
     }
 }
