@@ -292,9 +292,10 @@ impl RotorMomentum {
     /// `T + r(W(T))` is increasing and its root lies between `tau` and `tau - r(W(tau))`; it
     /// is found by bisection, a fixed number of steps (the same bits in every host).
     ///
-    /// The bisection's allocations go to one buffer on the stack and their speeds are taken
+    /// The bisection's allocations go to buffers on the stack and their speeds are taken
     /// as [`Allocation::speeds`] takes them (`sqrt` of `max(W^2, 0)`), so that a control
-    /// period allocates only the returned `W^2`.
+    /// period allocates two `W^2` vectors (the first solution's and the one returned), not
+    /// two per bisection step.
     pub(crate) fn allocate(&self, allocator: &Allocator, demand: &[f64], dt_s: f64) -> Allocation {
         let first = allocator.allocate_prioritised(demand);
         let Some(yaw) = allocator.index_of(WrenchAxis::Mz) else {
