@@ -269,8 +269,13 @@ struct DerivativeTerms {
     torque_at_rotor_n_m_a: f64,
     /// `K_M I_0`.
     coulomb_friction_n_m: f64,
-    /// [`DcMotor::equivalent_inertia_kg_m2`].
-    inertia_kg_m2: f64,
+    /// `1 / J`, [`DcMotor::equivalent_inertia_kg_m2`]: a product per stage where a division
+    /// would be the stage's longest dependency (the quotient differs by at most an ulp).
+    per_inertia_kg_m2: f64,
+    /// `1 / L` (0 without inductance, where it is not used).
+    per_inductance_h: f64,
+    /// `1 / R`.
+    per_resistance_ohm: f64,
 }
 
 impl DerivativeTerms {
@@ -288,7 +293,13 @@ impl DerivativeTerms {
             back_emf_at_rotor_v_s_rad: p.back_emf_constant_v_s_rad * p.gear_ratio,
             torque_at_rotor_n_m_a: p.gear_ratio * p.torque_constant_n_m_a,
             coulomb_friction_n_m: p.torque_constant_n_m_a * p.no_load_current_a,
-            inertia_kg_m2: motor.equivalent_inertia_kg_m2(),
+            per_inertia_kg_m2: 1.0 / motor.equivalent_inertia_kg_m2(),
+            per_inductance_h: if p.inductance_h > 0.0 {
+                1.0 / p.inductance_h
+            } else {
+                0.0
+            },
+            per_resistance_ohm: 1.0 / p.resistance_ohm,
         }
     }
 
@@ -322,7 +333,7 @@ impl DerivativeTerms {
         let current = if inductive {
             state.current_a
         } else {
-            self.driver_limited((terminal_voltage_v - back_emf_v) / self.resistance_ohm)
+            self.driver_limited((terminal_voltage_v - back_emf_v) * self.per_resistance_ohm)
         };
         let load_torque = self.drag_torque_coefficient_n_m_s2 * speed * speed.abs();
         let motor_speed = self.gear_ratio * speed;
@@ -334,10 +345,10 @@ impl DerivativeTerms {
         } else {
             motor_side * self.gearbox_efficiency
         };
-        let speed_rate = (drive_torque - load_torque) / self.inertia_kg_m2;
+        let speed_rate = (drive_torque - load_torque) * self.per_inertia_kg_m2;
         let current_rate = if inductive {
             let rate = (terminal_voltage_v - self.resistance_ohm * current - back_emf_v)
-                / self.inductance_h;
+                * self.per_inductance_h;
             // The freewheeling diode: the current decays to zero and stays there.
             if self.diode && current <= 0.0 && rate < 0.0 {
                 0.0

@@ -900,12 +900,13 @@ fn reference_step(motor: &DcMotor, state: &mut MotorState, voltage: f64, dt: f64
     }
 }
 
-/// The step's derivative forms its parameter products once per step; every state it
-/// reaches is the formulas' own to the last bit, through the friction's linear band and
-/// its saturation (at, just inside and beyond `w_s` on the motor shaft, both directions),
-/// braking, both drivers, with and without inductance.
+/// The step's derivative forms its parameter products and reciprocals once per step; every
+/// state it reaches is the formulas' own to round-off (a product by `1/J` for a division by
+/// `J` differs by an ulp per stage), through the friction's linear band and its saturation
+/// (at, just inside and beyond `w_s` on the motor shaft, both directions), braking, both
+/// drivers, with and without inductance.
 #[test]
-fn motor_step_rounds_exactly_as_its_formulas_evaluated_one_by_one() {
+fn motor_step_follows_its_formulas_evaluated_one_by_one() {
     use multirotor::motor::FRICTION_REGULARISATION_SPEED_RAD_S as W_S;
     let mut checked = 0;
     for driver in [MotorDriver::Diode, MotorDriver::Synchronous] {
@@ -943,9 +944,12 @@ fn motor_step_rounds_exactly_as_its_formulas_evaluated_one_by_one() {
                         let (mut fast, mut slow) = (start, start);
                         motor.step(&mut fast, voltage, 4.2, 1e-3, 4);
                         reference_step(&motor, &mut slow, voltage, 1e-3, 4);
-                        assert_eq!(
-                            (fast.rotor_speed_rad_s.to_bits(), fast.current_a.to_bits()),
-                            (slow.rotor_speed_rad_s.to_bits(), slow.current_a.to_bits()),
+                        // Round-off relative to the state's scale (1 rad/s, 1 A floors):
+                        // a wrong term or branch is off by far more.
+                        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1.0);
+                        assert!(
+                            close(fast.rotor_speed_rad_s, slow.rotor_speed_rad_s)
+                                && close(fast.current_a, slow.current_a),
                             "{driver:?}, L = {inductance_h} H, from {start:?} at {voltage} V: {fast:?} against {slow:?}"
                         );
                         checked += 1;
