@@ -1,5 +1,5 @@
-//! A control period's heap allocations: the yaw-reaction bisection of the allocation runs 30
-//! allocations per period, and a controller sampled at 1 kHz in every case of a sweep must
+//! A control period's heap allocations: the yaw-reaction root search of the allocation runs
+//! several allocations per period, and a controller sampled at 1 kHz in every case of a sweep must
 //! not pay an allocation for each (they were half the controller's cost). One test in this
 //! file, so no other thread allocates while it counts.
 
@@ -27,14 +27,14 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 #[test]
-fn a_control_period_allocates_a_few_vectors_not_one_per_bisection_step() {
+fn a_control_period_allocates_a_few_vectors_not_one_per_root_search_step() {
     for name in ["thesis-quad", "six-motor"] {
         let vehicle = Preset::shipped(name).unwrap().build().unwrap();
         let mut controller =
             CascadedController::new(&vehicle.airframe, CascadedGains::default()).unwrap();
         controller.set_rotor_speed_time_constant(0.03);
         // A heading step from a climb: the yaw torque and the rotor speeds change every
-        // period, so that the spin-up reaction is counted (the bisection runs).
+        // period, so that the spin-up reaction is counted (the root search runs).
         let state = RigidBodyState::at_rest(Vector3::new(0.0, 0.0, 1.0), 0.0, 0.0, 0.0);
         let reference = Reference::position(0.5, 0.0, 2.0, 0.8);
         let dt_s = 1e-3;
@@ -50,7 +50,7 @@ fn a_control_period_allocates_a_few_vectors_not_one_per_bisection_step() {
         }
         let allocated = ALLOCATIONS.load(Ordering::Relaxed) - before;
         // The speeds are returned in a vector of their own (and the allocation's first
-        // solution is one): a handful per period, where the bisection alone made 60.
+        // solution is one): a handful per period, not two per step of the root search.
         assert!(
             allocated <= 3 * periods,
             "{name}: {allocated} allocations in {periods} control periods"

@@ -449,7 +449,7 @@ impl Allocator {
 }
 
 /// [`Allocator::allocate_prioritised_into`] for demands that differ in one entry only (the
-/// yaw torque a bisection searches), faster and with the same bits. `pinv(B) u` is the `gemv`
+/// yaw torque the spin-up reaction's root search varies), faster and with the same bits. `pinv(B) u` is the `gemv`
 /// of [`multiply_into`]: `y_i = a_i0 u_0`, then `y_i = a_ij u_j + y_i` column after column
 /// (nalgebra's `alpha a_ij u_j + beta y_i` with `alpha = beta = 1`, whose products by 1 are
 /// exact; IEEE addition commutes exactly, so `y_i += a_ij u_j` is the same). The columns before the varying one give the same partial sums for every value, so

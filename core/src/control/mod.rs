@@ -224,9 +224,13 @@ pub(crate) struct RotorMomentum {
     time_constant_s: f64,
 }
 
-/// Bisection steps of the yaw torque that counts the spin-up reaction in: the bracket
-/// shrinks to 2^-30 of the reaction, far below what the rotor speeds resolve.
-const REACTION_BISECTIONS: usize = 30;
+/// How close the yaw torque that counts the spin-up reaction in comes to its root, as a
+/// share of the reaction: 2^-31, far below what the rotor speeds resolve.
+const REACTION_TOLERANCE: f64 = 1.0 / (1u64 << 31) as f64;
+
+/// The most root-finding steps of that yaw torque. Each step at least halves the bracket
+/// once in every two steps, so the tolerance is reached well within this.
+const REACTION_MAX_STEPS: usize = 64;
 
 /// The time constant a controller's estimate of the rotor speeds lags its commands by when
 /// these DC motors drive the rotors (s): the slowest motor's mechanical time constant without
@@ -287,24 +291,45 @@ impl RotorMomentum {
 
     /// The allocation of `demand` (in `allocator`'s axes) whose yaw torque, with the spin-up
     /// reaction of the step of `dt_s` the speeds start, is the yaw torque demanded: the yaw
-    /// entry `T` solves `T + r(W(T)) = tau`. `r` does not decrease as `T` grows (a rotor
-    /// sped up for more yaw torque spins the other way to the body's turn), so
-    /// `T + r(W(T))` is increasing and its root lies between `tau` and `tau - r(W(tau))`; it
-    /// is found by bisection, a fixed number of steps (the same bits in every host).
+    /// entry `T` solves `g(T) = T + r(W(T)) - tau = 0`. `r` does not decrease as `T` grows
+    /// (a rotor sped up for more yaw torque spins the other way to the body's turn), so `g`
+    /// rises at least as fast as `T`: its root lies between `tau` and `tau - r(W(tau))`, and
+    /// any `T` with `|g(T)| <= e` is within `e` of it. The root is found by regula falsi with
+    /// the Illinois modification (a bracket kept, the stale end's value halved), to within
+    /// [`REACTION_TOLERANCE`] of the reaction; the arithmetic is fixed, so every host gets
+    /// the same bits.
     ///
-    /// The bisection's allocations go to buffers on the stack and their speeds are taken
-    /// as [`Allocation::speeds`] takes them (`sqrt` of `max(W^2, 0)`), so that a control
-    /// period allocates two `W^2` vectors (the first solution's and the one returned), not
-    /// two per bisection step.
+    /// The search's allocations go to buffers on the stack and their speeds are taken as
+    /// [`Allocation::speeds`] takes them (`sqrt` of `max(W^2, 0)`), so that a control period
+    /// allocates two `W^2` vectors (the first solution's and the one returned).
     pub(crate) fn allocate(&self, allocator: &Allocator, demand: &[f64], dt_s: f64) -> Allocation {
         let first = allocator.allocate_prioritised(demand);
-        let Some(yaw) = allocator.index_of(WrenchAxis::Mz) else {
-            return first;
-        };
+        match self.yaw_torque_with_reaction(allocator, demand, dt_s, &first) {
+            Some((yaw, root)) => {
+                let mut adjusted = [0.0; 6];
+                adjusted[..demand.len()].copy_from_slice(demand);
+                adjusted[yaw] = root;
+                allocator.allocate_prioritised(&adjusted[..demand.len()])
+            }
+            None => first,
+        }
+    }
+
+    /// The yaw axis and the root `T` of [`RotorMomentum::allocate`]; `None` when the step
+    /// has no reaction (no yaw axis, no step, no speed estimate yet, or a zero reaction at
+    /// `first`, the allocation of `demand` itself).
+    fn yaw_torque_with_reaction(
+        &self,
+        allocator: &Allocator,
+        demand: &[f64],
+        dt_s: f64,
+        first: &Allocation,
+    ) -> Option<(usize, f64)> {
+        let yaw = allocator.index_of(WrenchAxis::Mz)?;
         // Before the first command (or after a reset) the speeds are not known: the rotors
         // are taken to be where the command puts them, and the step has no reaction.
         if !(dt_s > 0.0) || self.last_speeds_rad_s.iter().all(|&w| w == 0.0) {
-            return first;
+            return None;
         }
         let per_momentum = self.lag_gain(dt_s) / dt_s;
         let tau = demand[yaw];
@@ -312,35 +337,58 @@ impl RotorMomentum {
             first.speeds_squared.iter().map(|w2| w2.max(0.0).sqrt()),
             per_momentum,
         );
-        if reaction == 0.0 {
-            return first;
+        if reaction == 0.0 || !reaction.is_finite() {
+            return None;
         }
-        let mut adjusted = [0.0; 6];
-        adjusted[..demand.len()].copy_from_slice(demand);
-        let (mut low, mut high) = if reaction > 0.0 {
-            (tau - reaction, tau)
-        } else {
-            (tau, tau - reaction)
-        };
         let mut squared: Scratch<f64> = Scratch::new(allocator.rotor_count(), 0.0);
         let mut speeds: Scratch<f64> = Scratch::new(allocator.rotor_count(), 0.0);
         let mut sweep = OneAxisSweep::new(allocator, demand, yaw);
-        for _ in 0..REACTION_BISECTIONS {
-            let mid = 0.5 * (low + high);
-            sweep.allocate_into(mid, &mut squared);
+        let mut excess = |yaw_torque: f64| -> f64 {
+            sweep.allocate_into(yaw_torque, &mut squared);
             // The square roots in a loop of their own, which the compiler vectorises (each
             // is correctly rounded either way); the sum keeps its order.
             for (speed, w2) in speeds.iter_mut().zip(squared.iter()) {
                 *speed = w2.max(0.0).sqrt();
             }
-            if mid + self.yaw_reaction(speeds.iter().copied(), per_momentum) > tau {
-                high = mid;
-            } else {
-                low = mid;
+            yaw_torque + self.yaw_reaction(speeds.iter().copied(), per_momentum) - tau
+        };
+        let tolerance = reaction.abs() * REACTION_TOLERANCE;
+        // g(tau) = r(W(tau)) = reaction; the other end of the bracket is tau - reaction.
+        let ((mut low, mut low_excess), (mut high, mut high_excess)) = if reaction > 0.0 {
+            ((tau - reaction, excess(tau - reaction)), (tau, reaction))
+        } else {
+            ((tau, reaction), (tau - reaction, excess(tau - reaction)))
+        };
+        let mut root = if low_excess >= 0.0 { low } else { high };
+        // Which end moved last: -1 the low one, 1 the high one, 0 neither yet.
+        let mut last_moved = 0;
+        if low_excess < 0.0 && high_excess > 0.0 {
+            for _ in 0..REACTION_MAX_STEPS {
+                let mut guess = high - high_excess * (high - low) / (high_excess - low_excess);
+                if !(guess > low && guess < high) {
+                    guess = 0.5 * (low + high);
+                }
+                let guess_excess = excess(guess);
+                root = guess;
+                if guess_excess.abs() <= tolerance || high - low <= tolerance {
+                    break;
+                }
+                if guess_excess < 0.0 {
+                    (low, low_excess) = (guess, guess_excess);
+                    if last_moved == -1 {
+                        high_excess *= 0.5;
+                    }
+                    last_moved = -1;
+                } else {
+                    (high, high_excess) = (guess, guess_excess);
+                    if last_moved == 1 {
+                        low_excess *= 0.5;
+                    }
+                    last_moved = 1;
+                }
             }
         }
-        adjusted[yaw] = 0.5 * (low + high);
-        allocator.allocate_prioritised(&adjusted[..demand.len()])
+        Some((yaw, root))
     }
 
     /// The estimate after a command held for `dt_s`.
@@ -371,5 +419,93 @@ impl RotorMomentum {
 
     pub(crate) fn len(&self) -> usize {
         self.last_speeds_rad_s.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The root the allocation takes for the yaw torque is bracketed, to within the
+    /// tolerance, by two points where `g(T) = T + r(W(T)) - tau` has opposite signs, `g`
+    /// evaluated through the full prioritised allocation (not the search's own sweep): for
+    /// every vehicle, demands from hover to far beyond the rotors' bounds, and speed
+    /// estimates that make the reaction large against the yaw demand and small.
+    #[test]
+    fn the_yaw_torque_counting_the_spin_up_reaction_is_its_equations_root() {
+        let mut solved = 0;
+        for name in ["thesis-quad", "six-motor", "crazyflie21-brushed"] {
+            let vehicle = crate::Preset::shipped(name).unwrap().build().unwrap();
+            let allocator = Allocator::new(
+                &vehicle.airframe,
+                &Allocator::vehicle_axes(&vehicle.airframe),
+            )
+            .unwrap();
+            let yaw = allocator.index_of(WrenchAxis::Mz).unwrap();
+            let weight_n = vehicle.airframe.mass_kg * 9.81;
+            let hover_rad_s = (weight_n
+                / vehicle
+                    .airframe
+                    .rotors
+                    .iter()
+                    .map(|r| r.thrust_coefficient_n_s2)
+                    .sum::<f64>())
+            .sqrt();
+            let mut momentum = RotorMomentum::of(&vehicle.airframe);
+            momentum.set_time_constant(0.03);
+            let dt_s = 1e-3;
+            let torque_scale = 0.02 * weight_n;
+            for trial in 0..300u64 {
+                let draw = |i: u64| crate::random::standard_normal(7, trial, i);
+                let spread = 0.2 * 25f64.powf(crate::random::uniform(8, trial, 0));
+                let demand: Vec<f64> = allocator
+                    .axes()
+                    .iter()
+                    .enumerate()
+                    .map(|(j, axis)| match axis {
+                        WrenchAxis::Fz => weight_n * (1.0 + 0.3 * spread * draw(j as u64)),
+                        WrenchAxis::Fx => 0.1 * weight_n * spread * draw(j as u64),
+                        _ => torque_scale * spread * draw(j as u64),
+                    })
+                    .collect();
+                let estimate: Vec<f64> = (0..allocator.rotor_count())
+                    .map(|i| hover_rad_s * (1.0 + 0.4 * draw(20 + i as u64)).max(0.05))
+                    .collect();
+                momentum.restore(&estimate);
+                let first = allocator.allocate_prioritised(&demand);
+                let Some((axis, root)) =
+                    momentum.yaw_torque_with_reaction(&allocator, &demand, dt_s, &first)
+                else {
+                    continue;
+                };
+                assert_eq!(axis, yaw);
+                let per_momentum = momentum.lag_gain(dt_s) / dt_s;
+                let tau = demand[yaw];
+                let excess = |yaw_torque: f64| {
+                    let mut changed = demand.clone();
+                    changed[yaw] = yaw_torque;
+                    let allocation = allocator.allocate_prioritised(&changed);
+                    yaw_torque
+                        + momentum.yaw_reaction(allocation.speeds().into_iter(), per_momentum)
+                        - tau
+                };
+                let reaction = momentum.yaw_reaction(first.speeds().into_iter(), per_momentum);
+                // `g` is monotone only to the allocation's round-off (about 1e-13 N m here,
+                // against torques of order `torque_scale`): where `r` is flat (saturated
+                // rotors) the root can lie just outside the bracket, by a few parts in 1e9
+                // of the reaction.
+                let margin = 2.0 * reaction.abs() * 2f64.powi(-31)
+                    + 1e-8 * reaction.abs()
+                    + 1e-10 * (tau.abs() + torque_scale);
+                assert!(
+                    excess(root - margin) <= 0.0 && excess(root + margin) >= 0.0,
+                    "{name} trial {trial}: g({root} -/+ {margin}) = {} / {}, reaction {reaction}",
+                    excess(root - margin),
+                    excess(root + margin)
+                );
+                solved += 1;
+            }
+        }
+        assert!(solved > 800, "{solved} roots checked");
     }
 }
