@@ -960,3 +960,63 @@ fn motor_step_follows_its_formulas_evaluated_one_by_one() {
     }
     assert_eq!(checked, 2 * 2 * 12 * 3 * 4);
 }
+
+/// The Motor's sub-step bound keeps RK4 converged: for every shipped vehicle's motors, a
+/// spin-up from rest at full voltage (through the friction's band, the fastest mode), a
+/// step down to a third of it and a cut to zero (coasting and braking), at 1 ms
+/// communication steps, stay within 1e-4 of the top speed of the same flight at 64 RK4
+/// steps per millisecond. The largest error is made in the first milliseconds from rest,
+/// where the friction's band is fastest and its kink at `w_s` lowers RK4's order.
+#[test]
+fn motor_sub_step_bound_keeps_rk4_converged_on_every_shipped_motor() {
+    use multirotor::dynamics::substep_count;
+    let fly = |motor: &DcMotor, max_step: f64| -> Vec<f64> {
+        let mut state = MotorState {
+            rotor_speed_rad_s: 0.0,
+            current_a: 0.0,
+        };
+        let supply = motor.parameters.max_voltage_v;
+        (0..600)
+            .map(|n| {
+                let voltage = match n {
+                    0..=249 => supply,
+                    250..=449 => supply / 3.0,
+                    _ => 0.0,
+                };
+                motor.step(
+                    &mut state,
+                    voltage,
+                    supply,
+                    1e-3,
+                    substep_count(1e-3, max_step),
+                );
+                state.rotor_speed_rad_s
+            })
+            .collect()
+    };
+    let mut checked = 0;
+    for (name, _) in multirotor::preset::SHIPPED_PRESETS {
+        let vehicle = multirotor::Preset::shipped(name).unwrap().build().unwrap();
+        for rotor in 0..vehicle.airframe.rotor_count() {
+            let motor = multirotor::trim::motor_for_rotor(&vehicle, rotor).unwrap();
+            let top = motor.steady_speed(motor.parameters.max_voltage_v);
+            let reference = fly(&motor, 1e-3 / 64.0);
+            let error = |max_step: f64| {
+                fly(&motor, max_step)
+                    .iter()
+                    .zip(&reference)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max)
+                    / top
+            };
+            let bound = motor.max_rk4_step_s();
+            let shipped = error(bound);
+            assert!(
+                shipped < 1e-4,
+                "{name} rotor {rotor}: {shipped:e} of the top speed at sub-steps of {bound} s"
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 20, "{checked} motors checked");
+}
