@@ -780,6 +780,9 @@ pub fn replace_rotor_outliers(speeds: &mut [Vec<f64>]) -> usize {
 
 /// Centred running median with half window `h` (shrinking at the ends).
 pub fn running_median(series: &[f64], h: usize) -> Vec<f64> {
+    if h > RANKED_MEDIAN_FROM {
+        return running_median_ranked(series, h);
+    }
     // The window (shortened at the ends) kept sorted: one removal and one insertion a step.
     let n = series.len();
     let mut window: Vec<f64> = Vec::with_capacity(2 * h + 2);
@@ -804,6 +807,74 @@ pub fn running_median(series: &[f64], h: usize) -> Vec<f64> {
     out
 }
 
+/// Half window above which [`running_median`] counts ranks instead of keeping the window
+/// sorted (whose insertions move `h` values a step).
+const RANKED_MEDIAN_FROM: usize = 32;
+
+/// [`running_median`] for long windows: every sample's rank in the whole series (ordered by
+/// `total_cmp`, ties by position) once, then a Fenwick tree of the ranks in the window, whose
+/// middle rank is found by descending the tree: `O(n log n)` whatever `h`. The element of
+/// middle rank is the one a sorted window holds at its middle (equal under `total_cmp` means
+/// the same bits), so both give the same values.
+fn running_median_ranked(series: &[f64], h: usize) -> Vec<f64> {
+    let n = series.len();
+    // The integer key whose order is `total_cmp`'s (as `f64::total_cmp` makes it), then the
+    // position.
+    let key = |v: f64| {
+        let bits = v.to_bits() as i64;
+        bits ^ ((((bits >> 63) as u64) >> 1) as i64)
+    };
+    let mut keyed: Vec<(i64, usize)> = series.iter().map(|&v| key(v)).zip(0..).collect();
+    keyed.sort_unstable();
+    let order: Vec<usize> = keyed.iter().map(|&(_, k)| k).collect();
+    let mut rank = vec![0usize; n];
+    for (r, &k) in order.iter().enumerate() {
+        rank[k] = r;
+    }
+    let mut tree = vec![0usize; n + 1];
+    let change = |tree: &mut Vec<usize>, r: usize, add: bool| {
+        let mut i = r + 1;
+        while i <= n {
+            if add {
+                tree[i] += 1;
+            } else {
+                tree[i] -= 1;
+            }
+            i += i & i.wrapping_neg();
+        }
+    };
+    let top = if n == 0 {
+        0
+    } else {
+        1usize << (usize::BITS - 1 - n.leading_zeros())
+    };
+    let (mut lo, mut hi) = (0, 0);
+    let mut out = Vec::with_capacity(n);
+    for k in 0..n {
+        let (new_lo, new_hi) = (k.saturating_sub(h), (k + h + 1).min(n));
+        while hi < new_hi {
+            change(&mut tree, rank[hi], true);
+            hi += 1;
+        }
+        while lo < new_lo {
+            change(&mut tree, rank[lo], false);
+            lo += 1;
+        }
+        // The rank with (hi - lo) / 2 window members below it.
+        let mut wanted = (hi - lo) / 2;
+        let (mut position, mut step) = (0, top);
+        while step > 0 {
+            if position + step <= n && tree[position + step] <= wanted {
+                position += step;
+                wanted -= tree[position];
+            }
+            step >>= 1;
+        }
+        out.push(series[order[position]]);
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -813,7 +884,7 @@ mod tests {
         let series: Vec<f64> = (0..300)
             .map(|k| ((k * 37 % 101) as f64 * 0.3).sin() + if k % 50 == 7 { 9.0 } else { 0.0 })
             .collect();
-        for h in [0, 1, 5] {
+        for h in [0, 1, 5, 40, 120, 400] {
             let fast = running_median(&series, h);
             for k in 0..series.len() {
                 let mut window =

@@ -66,35 +66,84 @@ pub struct SensorDelay {
 /// attitude excitation reach 8-21, the Crazyflie figure-8 flights about 17.
 pub const MIN_EXCITATION: f64 = 6.0;
 
-/// Least-squares RSS of each of `ys` on the columns of `x` (which holds a constant column),
-/// by the normal equations of the one design they share; and, when `keep_residual`, the
-/// residuals, one after the other (else empty).
-fn rss_on(
-    ys: &[nalgebra::DVector<f64>],
-    x: &nalgebra::DMatrix<f64>,
-    keep_residual: bool,
-) -> (f64, Vec<f64>) {
-    let p = x.ncols();
-    let gram = x.tr_mul(x);
+/// Least-squares RSS of each of the last `targets` columns of `m` on its other columns (which
+/// hold a constant column), by the normal equations of the one design they share, all cross
+/// products from one blocked matrix product; and, when `keep_residual`, the residuals, one
+/// after the other (else empty).
+fn rss_on(m: &nalgebra::DMatrix<f64>, targets: usize, keep_residual: bool) -> (f64, Vec<f64>) {
+    let (n, total) = m.shape();
+    let p = total - targets;
+    let products = super::select::transpose_product(m);
+    if !keep_residual {
+        return (rss_of_products(&products, p), Vec::new());
+    }
+    let gram = products.view((0, 0), (p, p)).into_owned();
     let Some(cholesky) = gram.cholesky() else {
         return (f64::INFINITY, Vec::new());
     };
     let mut rss = 0.0;
-    let mut residual = Vec::with_capacity(if keep_residual {
-        ys.len() * x.nrows()
-    } else {
-        0
-    });
-    for y in ys {
-        let theta = cholesky.solve(&x.tr_mul(y));
-        debug_assert_eq!(theta.len(), p);
-        let r = y - x * theta;
+    let mut residual = Vec::with_capacity(targets * n);
+    for t in p..total {
+        let xty = products.view((0, t), (p, 1)).into_owned();
+        let theta = cholesky.solve(&xty);
+        let r = m.column(t) - m.columns(0, p) * &theta;
         rss += r.norm_squared();
-        if keep_residual {
-            residual.extend(r.iter());
-        }
+        residual.extend(r.iter());
     }
     (rss, residual)
+}
+
+/// The summed RSS of [`rss_on`] from the cross products `[X Y]^T [X Y]` of the design `X` (the
+/// first `p` columns) and the targets `Y` (the rest): `y^T y - b^T G^-1 b` per target.
+fn rss_of_products(products: &nalgebra::DMatrix<f64>, p: usize) -> f64 {
+    let total = products.ncols();
+    let gram = products.view((0, 0), (p, p)).into_owned();
+    let Some(cholesky) = gram.cholesky() else {
+        return f64::INFINITY;
+    };
+    (p..total)
+        .map(|t| {
+            let xty = products.view((0, t), (p, 1)).into_owned();
+            let theta = cholesky.solve(&xty);
+            (products[(t, t)] - theta.dot(&xty)).max(0.0)
+        })
+        .sum()
+}
+
+/// The columns of the delay regression that no shift moves, at every row (the body rates and
+/// velocity, the constant, the two measured channels: `[F 1 Y]`), and their cross products:
+/// the shifts share them.
+struct Unshifted {
+    block: nalgebra::DMatrix<f64>,
+    products: nalgebra::DMatrix<f64>,
+}
+
+impl Unshifted {
+    fn new(series: &[Series], rows: &[Vec<usize>], floor: &[f64; 2]) -> Unshifted {
+        let n: usize = rows.iter().map(|r| r.len()).sum();
+        let fixed = series.first().map_or(0, |s| s.fixed.len());
+        let mut block = nalgebra::DMatrix::from_element(n, fixed + 3, 1.0);
+        for (column, out) in block.as_mut_slice().chunks_exact_mut(n.max(1)).enumerate() {
+            if column == fixed {
+                continue; // the constant
+            }
+            let values = series.iter().zip(rows).flat_map(|(s, rows)| {
+                rows.iter().map(move |&k| {
+                    if column < fixed {
+                        s.fixed[column][k]
+                    } else {
+                        let c = column - fixed - 1;
+                        s.measured[c][k] / floor[c]
+                    }
+                })
+            });
+            for (o, v) in out.iter_mut().zip(values) {
+                *o = v;
+            }
+        }
+        let products = super::select::transpose_product(&block);
+        Unshifted { block, products }
+    }
 }
 
 /// The chi-squared quantile with one degree of freedom at `1 - alpha`.
@@ -133,6 +182,7 @@ fn profile(
     floor: &[f64; 2],
     shift: f64,
     keep_residual: bool,
+    unshifted: Option<&Unshifted>,
 ) -> (f64, Vec<f64>) {
     let whole = shift.floor();
     let frac = shift - whole;
@@ -157,26 +207,51 @@ fn profile(
     if n < 3 * (columns + 1) {
         return (f64::INFINITY, Vec::new());
     }
-    // Filled column by column in place (the matrix is column-major).
-    let mut design = nalgebra::DMatrix::from_element(n, columns + 1, 1.0);
-    for (row, &(i, k, j)) in used.iter().enumerate() {
-        let s = &series[i];
-        for (r, w) in s.squares.iter().enumerate() {
-            let (a, b) = (w[j], w[j - 1]);
-            design[(row, r)] = a + frac * (b - a);
+    let squares = series.first().map_or(0, |s| s.squares.len());
+    if let Some(u) = unshifted.filter(|u| u.block.nrows() == n && !keep_residual) {
+        // Every row in use: only the shifted columns' cross products are new.
+        let mut shifted = nalgebra::DMatrix::zeros(n, squares);
+        for (column, out) in shifted.as_mut_slice().chunks_exact_mut(n).enumerate() {
+            for (o, &(i, _, j)) in out.iter_mut().zip(&used) {
+                let w = &series[i].squares[column];
+                let (a, b) = (w[j], w[j - 1]);
+                *o = a + frac * (b - a);
+            }
         }
-        for (f, v) in s.fixed.iter().enumerate() {
-            design[(row, s.squares.len() + f)] = v[k];
+        let own = shifted.tr_mul(&shifted);
+        let cross = shifted.tr_mul(&u.block);
+        let total = squares + u.block.ncols();
+        let products =
+            nalgebra::DMatrix::from_fn(total, total, |a, b| match (a < squares, b < squares) {
+                (true, true) => own[(a, b)],
+                (true, false) => cross[(a, b - squares)],
+                (false, true) => cross[(b, a - squares)],
+                (false, false) => u.products[(a - squares, b - squares)],
+            });
+        return (rss_of_products(&products, columns + 1), Vec::new());
+    }
+    // Filled column by column in place (the matrix is column-major): the regressors, the
+    // constant, then the two measured channels.
+    let mut design = nalgebra::DMatrix::from_element(n, columns + 3, 1.0);
+    for (column, out) in design.as_mut_slice().chunks_exact_mut(n).enumerate() {
+        if column == columns {
+            continue; // the constant
+        }
+        for (o, &(i, k, j)) in out.iter_mut().zip(&used) {
+            let s = &series[i];
+            *o = if column < squares {
+                let w = &s.squares[column];
+                let (a, b) = (w[j], w[j - 1]);
+                a + frac * (b - a)
+            } else if column < columns {
+                s.fixed[column - squares][k]
+            } else {
+                let c = column - columns - 1;
+                s.measured[c][k] / floor[c]
+            };
         }
     }
-    let y: [nalgebra::DVector<f64>; 2] = std::array::from_fn(|c| {
-        nalgebra::DVector::from_iterator(
-            n,
-            used.iter()
-                .map(|&(i, k, _)| series[i].measured[c][k] / floor[c]),
-        )
-    });
-    rss_on(&y, &design, keep_residual)
+    rss_on(&design, 2, keep_residual)
 }
 
 /// `x` minus its zero-phase low-pass through `low`.
@@ -212,6 +287,20 @@ pub(super) fn estimate(
             fit.filter.apply(&mut x);
         }
         high_pass(x, &low)
+    };
+    // `filtered` on several series at once (the same numbers).
+    let filtered_all = |mut xs: Vec<Vec<f64>>, narrow: bool| -> Vec<Vec<f64>> {
+        if narrow {
+            band.apply_all(&mut xs);
+        } else {
+            fit.filter.apply_all(&mut xs);
+        }
+        let mut slow = xs.clone();
+        low.apply_all(&mut slow);
+        for (x, s) in xs.iter_mut().zip(&slow) {
+            x.iter_mut().zip(s).for_each(|(a, b)| *a -= b);
+        }
+        xs
     };
     // The regressors that do not depend on the lag and the measurements, per band.
     let unlagged = |narrow: bool| -> Vec<Unlagged> {
@@ -254,20 +343,22 @@ pub(super) fn estimate(
             .zip(parts)
             .map(|(segment, (fixed, measured))| {
                 let rotors = segment.speeds.first().map_or(0, |w| w.len());
-                let squares = (0..rotors)
-                    .map(|r| {
-                        let mut state = segment.speeds.first().map_or(0.0, |w| w[r]);
-                        let w2: Vec<f64> = segment
-                            .speeds
-                            .iter()
-                            .map(|w| {
-                                state = a * state + (1.0 - a) * w[r];
-                                state * state
-                            })
-                            .collect();
-                        filtered(w2, narrow)
-                    })
-                    .collect();
+                let squares = filtered_all(
+                    (0..rotors)
+                        .map(|r| {
+                            let mut state = segment.speeds.first().map_or(0.0, |w| w[r]);
+                            segment
+                                .speeds
+                                .iter()
+                                .map(|w| {
+                                    state = a * state + (1.0 - a) * w[r];
+                                    state * state
+                                })
+                                .collect()
+                        })
+                        .collect(),
+                    narrow,
+                );
                 Series {
                     measured,
                     fixed,
@@ -283,11 +374,34 @@ pub(super) fn estimate(
     // The lag: the one whose best whole-sample shift fits best, on the grid and then
     // between the grid's neighbours of the best (a lag between grid points would otherwise
     // leave its rest to the delay).
+    let unshifted_for = |narrow: bool| {
+        let parts = if narrow { &narrow_parts } else { &full_parts };
+        let series: Vec<Series> = parts
+            .iter()
+            .map(|(fixed, measured)| Series {
+                measured,
+                fixed,
+                squares: Vec::new(),
+            })
+            .collect();
+        Unshifted::new(&series, &fit.rows, &floor2)
+    };
+    let (unshifted_narrow, unshifted_full) = (unshifted_for(true), unshifted_for(false));
     let fit_of = |tau: f64| -> (f64, Vec<Series>) {
         let series = series_for(tau, true);
         let min = whole
             .iter()
-            .map(|&s| profile(&series, &fit.rows, &floor2, s, false).0)
+            .map(|&s| {
+                profile(
+                    &series,
+                    &fit.rows,
+                    &floor2,
+                    s,
+                    false,
+                    Some(&unshifted_narrow),
+                )
+                .0
+            })
             .fold(f64::INFINITY, f64::min);
         (min, series)
     };
@@ -327,7 +441,7 @@ pub(super) fn estimate(
         .map(|i| lo + (hi - lo) * i as f64 / steps as f64)
         .collect();
     let values: Vec<f64> = super::parallel_map(&shifts, threads, |&s| {
-        profile(&series, &fit.rows, &floor2, s, false).0
+        profile(&series, &fit.rows, &floor2, s, false, Some(&unshifted_full)).0
     });
     let best = (0..values.len())
         .min_by(|&a, &b| values[a].total_cmp(&values[b]))
@@ -342,7 +456,7 @@ pub(super) fn estimate(
             at += (0.5 * (a - c) / curvature).clamp(-0.5, 0.5) * step;
         }
     }
-    let (s_min, residual) = profile(&series, &fit.rows, &floor2, at, true);
+    let (s_min, residual) = profile(&series, &fit.rows, &floor2, at, true, None);
     let s_min = s_min.min(values[best]);
     let inflation = super::autocorrelation_inflation(&nalgebra::DVector::from_vec(residual), 2);
     let n_eff = fit.row_count() as f64 * 2.0 / inflation;
@@ -401,7 +515,15 @@ pub(super) fn estimate(
     // Tested at the analysis's level (the profile-likelihood ratio of no delay), as every
     // effect is: a 5 % test would shift one flight in twenty that has no delay.
     let significant = if (lo..=hi).contains(&0.0) {
-        let s_zero = profile(&series, &fit.rows, &floor2, 0.0, false).0;
+        let s_zero = profile(
+            &series,
+            &fit.rows,
+            &floor2,
+            0.0,
+            false,
+            Some(&unshifted_full),
+        )
+        .0;
         n_eff * (s_zero / s_min).ln() > chi2_1(alpha)
     } else {
         lower > 0.0 || upper < 0.0
@@ -464,6 +586,54 @@ pub fn advance_imu(log: &FlightLog, delay_s: f64) -> FlightLog {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The shared unshifted cross products give the RSS the full design gives, at whole and
+    /// fractional shifts; a shift that drops rows takes the full design.
+    #[test]
+    fn shared_unshifted_products_give_the_full_rss() {
+        let n = 400;
+        let wave = |f: f64, k: usize| (k as f64 * f).sin() + 0.3 * (k as f64 * 2.7 * f).cos();
+        let fixed: Vec<Vec<f64>> = (0..6)
+            .map(|c| (0..n).map(|k| wave(0.05 + 0.01 * c as f64, k)).collect())
+            .collect();
+        let squares: Vec<Vec<f64>> = (0..4)
+            .map(|r| (0..n).map(|k| wave(0.031 * (r + 1) as f64, k)).collect())
+            .collect();
+        let measured = [0, 1].map(|c| {
+            (0..n)
+                .map(|k| {
+                    0.5 * squares[c][k.saturating_sub(3)] + 0.2 * fixed[c][k] + 0.01 * wave(1.3, k)
+                })
+                .collect::<Vec<f64>>()
+        });
+        let series = [Series {
+            measured: &measured,
+            fixed: &fixed,
+            squares,
+        }];
+        let floor = [0.7, 1.1];
+        let rows = vec![(20..n - 20).step_by(3).collect::<Vec<usize>>()];
+        let no_squares = [Series {
+            measured: &measured,
+            fixed: &fixed,
+            squares: Vec::new(),
+        }];
+        let shared = Unshifted::new(&no_squares, &rows, &floor);
+        for shift in [0.0, 1.0, 2.25, 3.0, 7.5, 30.0] {
+            let full = profile(&series, &rows, &floor, shift, false, None).0;
+            let fast = profile(&series, &rows, &floor, shift, false, Some(&shared)).0;
+            assert!(
+                (full - fast).abs() <= 1e-9 * full,
+                "shift {shift}: {full} vs {fast}"
+            );
+            let (kept, residual) = profile(&series, &rows, &floor, shift, true, None);
+            let used = rows[0]
+                .iter()
+                .filter(|&&k| k as f64 - shift.floor() >= 1.0)
+                .count();
+            assert!((kept - full).abs() <= 1e-9 * full && residual.len() == 2 * used);
+        }
+    }
 
     /// A gyro reading `t` (a ramp) advanced by 1.5 samples reads `t + 1.5 dt` at every kept
     /// sample (linear interpolation is exact on a ramp), the rotor speeds are untouched and

@@ -2248,7 +2248,8 @@ fn simulation_error(
     let mut sw = 0.0;
     let mut count = 0;
     for segment in &prepared.segments {
-        let speeds = segment.effective_speeds(model);
+        let speeds = segment.effective_speeds_flat(model);
+        let m = segment.speeds.first().map_or(0, |w| w.len());
         let dt = segment.dt_s;
         let length = (window_s / dt).round().max(1.0) as usize;
         let every = ((1.0 / dt).round() as usize).max(length);
@@ -2263,12 +2264,11 @@ fn simulation_error(
             vehicle.on_ground = false;
             let mut inputs = PlantInputsBuf::new(model);
             for k in start..start + length {
-                let w: Vec<f64> = speeds[k]
-                    .iter()
-                    .zip(&speeds[k + 1])
-                    .map(|(a, b)| 0.5 * (a + b))
-                    .collect();
-                inputs.set(w);
+                let (now, next) = (
+                    &speeds[k * m..(k + 1) * m],
+                    &speeds[(k + 1) * m..(k + 2) * m],
+                );
+                inputs.set(now, next);
                 vehicle.advance(&inputs.0, segment.time_s[k + 1] - segment.time_s[k], 1e-3);
             }
             let end = &segment.states[start + length];
@@ -2298,8 +2298,11 @@ impl PlantInputsBuf {
             wind_world_m_s: model.wind_world_m_s,
         })
     }
-    fn set(&mut self, w: Vec<f64>) {
-        self.0.rotor_speeds_rad_s = w;
+    /// The speeds between two samples: the mean of `now` and `next`.
+    fn set(&mut self, now: &[f64], next: &[f64]) {
+        let w = &mut self.0.rotor_speeds_rad_s;
+        w.clear();
+        w.extend(now.iter().zip(next).map(|(a, b)| 0.5 * (a + b)));
     }
 }
 

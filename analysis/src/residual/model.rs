@@ -374,6 +374,33 @@ pub struct Segment {
     /// Body aerodynamic force in still air at every sample, for the aerodynamics it was
     /// computed with (see [`Segment::cache_still_air`]).
     still_air: Option<(BodyAerodynamics, f64, Vec<Vector3<f64>>)>,
+    /// The rate of change of the rotors' angular momentum at every sample
+    /// ([`Segment::rotor_momentum_rate`]) from the logged speeds, for the rotors (spin sign
+    /// times inertia, axis) it was computed with: every model that sees the logged speeds
+    /// unchanged and has those rotors reuses it.
+    momentum_rates: Option<(MomentumKey, Vec<Vector3<f64>>)>,
+}
+
+/// Per rotor the spin sign times the rotor inertia, and the axis (see [`momentum_key`]).
+type MomentumKey = Vec<(f64, Vector3<f64>)>;
+
+/// What a prediction takes from the segment's caches, per sample: the still-air body force
+/// and the rotors' momentum rate, when they hold for the model.
+#[derive(Clone, Copy)]
+struct Cached<'a> {
+    still_air: Option<&'a [Vector3<f64>]>,
+    momentum: Option<&'a [Vector3<f64>]>,
+}
+
+/// What the rotors' momentum rate depends on besides the speeds: per rotor the spin sign
+/// times the rotor inertia, and the axis.
+fn momentum_key(airframe: &Airframe, rotors: usize) -> MomentumKey {
+    airframe
+        .rotors
+        .iter()
+        .take(rotors)
+        .map(|r| (r.spin.sign() * r.rotor_inertia_kg_m2, r.axis))
+        .collect()
 }
 
 impl Segment {
@@ -437,6 +464,7 @@ impl Segment {
             rotors,
             world_up_in_body,
             still_air: None,
+            momentum_rates: None,
         }
     }
 
@@ -467,13 +495,21 @@ impl Segment {
             rotors: self.rotors,
             world_up_in_body: (0..n).map(|k| self.world_up_in_body[pick(k)]).collect(),
             still_air: None,
+            momentum_rates: None,
         }
     }
 
-    /// Computes the body's aerodynamic force in still air at every sample once: the
-    /// predictions of every corrected model without wind (and with the same aerodynamics)
-    /// reuse it.
+    /// Computes the body's aerodynamic force in still air and the rotors' momentum rate from
+    /// the logged speeds at every sample once: the predictions of every corrected model
+    /// without wind (and with the same aerodynamics), and of every one that leaves the speeds
+    /// and the rotors' inertia as they are, reuse them.
     pub fn cache_still_air(&mut self, airframe: &Airframe) {
+        if airframe.rotor_momentum_exchange && self.len() >= 2 && self.rotors > 0 {
+            let rates = (0..self.len())
+                .map(|k| self.rotor_momentum_rate(airframe, &self.speeds_flat, k))
+                .collect();
+            self.momentum_rates = Some((momentum_key(airframe, self.rotors), rates));
+        }
         let forces = self
             .states
             .iter()
@@ -623,6 +659,14 @@ impl Segment {
             }
             _ => None,
         };
+        let momentum = match (&speeds, &self.momentum_rates) {
+            (Cow::Borrowed(_), Some((key, rates)))
+                if *key == momentum_key(airframe, self.rotors) =>
+            {
+                Some(rates.as_slice())
+            }
+            _ => None,
+        };
         let chunk = n.div_ceil(threads.clamp(1, 16));
         let mut channels = out.each_mut().map(|c| c.chunks_mut(chunk));
         let mut kept_store;
@@ -654,7 +698,11 @@ impl Segment {
             jobs.push((start, outs, source));
         }
         let run = |(start, outs, source): (usize, [&mut [f64]; 6], RangeWrenches<'_>)| {
-            self.predict_range(model, &speeds, still_air, start, outs, source)
+            let cached = Cached {
+                still_air,
+                momentum,
+            };
+            self.predict_range(model, &speeds, cached, start, outs, source)
         };
         if jobs.len() == 1 {
             jobs.into_iter().for_each(run);
@@ -677,7 +725,7 @@ impl Segment {
         &self,
         model: &CorrectedModel,
         speeds: &[f64],
-        still_air: Option<&[Vector3<f64>]>,
+        cached: Cached<'_>,
         start: usize,
         out: [&mut [f64]; 6],
         mut wrenches: RangeWrenches<'_>,
@@ -693,7 +741,7 @@ impl Segment {
             let k = start + i;
             let state = &self.states[k];
             let omega = state.angular_velocity_body_rad_s;
-            let (airspeed_body, mut body_force) = match still_air {
+            let (airspeed_body, mut body_force) = match cached.still_air {
                 Some(forces) => (state.velocity_body_m_s, forces[k]),
                 None => {
                     let airspeed = state.velocity_body_m_s - state.attitude.inverse() * wind;
@@ -734,7 +782,10 @@ impl Segment {
             let f = force / airframe.mass_kg + model.accel_bias_m_s2;
             let mut torque = wrench.torque_n_m - omega.cross(&(inertia * omega));
             if spin_up {
-                torque -= self.rotor_momentum_rate(airframe, speeds, k);
+                torque -= match cached.momentum {
+                    Some(rates) => rates[k],
+                    None => self.rotor_momentum_rate(airframe, speeds, k),
+                };
             }
             let a = airframe.inertia_inverse * torque;
             for c in 0..3 {

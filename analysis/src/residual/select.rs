@@ -131,96 +131,81 @@ impl Design {
             for (i, &j) in partner.iter().enumerate() {
                 self.weights[i] = w[i].min(w[j]);
             }
-            self.update_gram_iv();
         }
-        // Column by column (the matrix is column-major), the upper triangle only; the
-        // columns `i` are shared out between two threads (each entry is the same dot product
-        // whichever thread computes it).
+        // One blocked matrix product gives every weighted cross product of the columns and
+        // the target: the rows of `[X y]`, scaled by the square root of their weight, times
+        // themselves. On a paired design the rows come in pairs `(a, b)` of equal weight
+        // `w`, whose sums and differences `u = x_a + x_b`, `d = x_a - x_b` (scaled by
+        // `sqrt(w / 2)`) give both Grams from half as many rows each:
+        // `x_a x_a^T + x_b x_b^T = (u u^T + d d^T) / 2` and
+        // `x_b x_a^T + x_a x_b^T = (u u^T - d d^T) / 2`.
         let (n, p) = (self.x.nrows(), self.x.ncols());
-        let w = self.weights.as_slice();
         let data = self.x.as_slice();
-        let y = self.y.as_slice();
-        let column = |j: usize| &data[j * n..(j + 1) * n];
-        let row_of = |i: usize, weighted: &mut Vec<f64>| -> (Vec<f64>, f64) {
-            for ((o, x), w) in weighted.iter_mut().zip(column(i)).zip(w) {
-                *o = x * w;
+        let (w, y) = (self.weights.as_slice(), self.y.as_slice());
+        let entry = |k: usize, j: usize| if j < p { data[j * n + k] } else { y[k] };
+        let product = |m: &DMatrix<f64>| -> DMatrix<f64> { transpose_product(m) };
+        let (plain, instrumented) = match &self.partner {
+            Some(partner) => {
+                let pairs: Vec<(usize, usize)> = partner
+                    .iter()
+                    .enumerate()
+                    .filter(|(a, b)| a < b)
+                    .map(|(a, &b)| (a, b))
+                    .collect();
+                let half = pairs.len();
+                let mut sums = DMatrix::zeros(half, p + 1);
+                let mut differences = DMatrix::zeros(half, p + 1);
+                for j in 0..=p {
+                    let (mut su, mut sd) = (sums.column_mut(j), differences.column_mut(j));
+                    for (&(a, b), (u, d)) in pairs.iter().zip(su.iter_mut().zip(sd.iter_mut())) {
+                        let scale = (0.5 * w[a]).sqrt();
+                        let (xa, xb) = (entry(a, j), entry(b, j));
+                        *u = scale * (xa + xb);
+                        *d = scale * (xa - xb);
+                    }
+                }
+                let (su, sd) = (product(&sums), product(&differences));
+                (&su + &sd, Some(&su - &sd))
             }
-            let entries = (i..p)
-                .map(|j| weighted.iter().zip(column(j)).map(|(a, b)| a * b).sum())
-                .collect();
-            (entries, weighted.iter().zip(y).map(|(a, b)| a * b).sum())
-        };
-        let rows_of = |indices: Vec<usize>| -> Vec<(usize, (Vec<f64>, f64))> {
-            let mut weighted = vec![0.0; n];
-            indices
-                .into_iter()
-                .map(|i| (i, row_of(i, &mut weighted)))
-                .collect()
-        };
-        // Row i has p - i entries: each thread takes pairs (i, p - 1 - i), in turn.
-        let (mut mine, mut theirs) = (Vec::new(), Vec::new());
-        for i in 0..p.div_ceil(2) {
-            let part = if i % 2 == 0 { &mut mine } else { &mut theirs };
-            part.push(i);
-            if p - 1 - i != i {
-                part.push(p - 1 - i);
+            None => {
+                let mut scaled = DMatrix::zeros(n, p + 1);
+                for j in 0..=p {
+                    for (k, o) in scaled.column_mut(j).iter_mut().enumerate() {
+                        *o = w[k].sqrt() * entry(k, j);
+                    }
+                }
+                (product(&scaled), None)
             }
+        };
+        // The products are symmetric up to rounding: the upper triangle is taken.
+        let symmetric = |m: &DMatrix<f64>| DMatrix::from_fn(p, p, |i, j| m[(i.min(j), i.max(j))]);
+        self.gram = symmetric(&plain);
+        self.xty = DVector::from_fn(p, |i, _| plain[(i, p)]);
+        self.yty = plain[(p, p)];
+        if let Some(iv) = instrumented {
+            self.gram_iv = symmetric(&iv);
+            self.zty = DVector::from_fn(p, |i, _| iv[(i, p)]);
         }
-        let rows: Vec<(usize, (Vec<f64>, f64))> = if n * p * p < 1 << 22 {
-            rows_of((0..p).collect())
-        } else {
-            std::thread::scope(|scope| {
-                let other = scope.spawn(|| rows_of(theirs));
-                let mut rows = rows_of(mine);
-                rows.extend(other.join().expect("a Gram worker panicked"));
-                rows
-            })
-        };
-        for (i, (entries, xty)) in rows {
-            for (j, v) in (i..p).zip(entries) {
-                self.gram[(i, j)] = v;
-                self.gram[(j, i)] = v;
-            }
-            self.xty[i] = xty;
-        }
-        self.yty = self
-            .y
-            .iter()
-            .zip(self.weights.iter())
-            .map(|(y, w)| w * y * y)
-            .sum();
     }
 
-    /// `Z^T W X` and `Z^T W y` of a paired design (symmetric: the weights are equal in each
-    /// pair and the partner map is an involution).
-    fn update_gram_iv(&mut self) {
-        let partner = self.partner.as_ref().expect("a paired design");
-        let (n, p) = (self.x.nrows(), self.x.ncols());
-        let data = self.x.as_slice();
-        let w = self.weights.as_slice();
-        let mut gram = DMatrix::zeros(p, p);
-        let mut zty = DVector::zeros(p);
-        let mut instrument = vec![0.0; n];
-        for i in 0..p {
-            let column = &data[i * n..(i + 1) * n];
-            for (k, o) in instrument.iter_mut().enumerate() {
-                *o = w[k] * column[partner[k]];
+    /// The fit of `columns` on the target `y + sum_c theta_c x_c` (the columns `added` with
+    /// the values `theta`) instead of `y`, at the same weights: the Gram matrices stay, the
+    /// cross products with the target follow from them.
+    pub fn fit_with_added(&self, columns: &[usize], added: &[usize], theta: &[f64]) -> SubsetFit {
+        let mut xty = self.xty.clone();
+        let mut zty = self.zty.clone();
+        let mut yty = self.yty;
+        for (&c, &t) in added.iter().zip(theta) {
+            xty.axpy(t, &self.gram.column(c), 1.0);
+            if self.partner.is_some() {
+                zty.axpy(t, &self.gram_iv.column(c), 1.0);
             }
-            for j in i..p {
-                let other = &data[j * n..(j + 1) * n];
-                let v: f64 = instrument.iter().zip(other).map(|(a, b)| a * b).sum();
-                gram[(i, j)] = v;
-                gram[(j, i)] = v;
+            yty += 2.0 * t * self.xty[c];
+            for (&e, &u) in added.iter().zip(theta) {
+                yty += t * u * self.gram[(c, e)];
             }
-            zty[i] = instrument
-                .iter()
-                .zip(self.y.as_slice())
-                .map(|(a, b)| a * b)
-                .sum();
         }
-        // The exact pair sums are symmetric; the computed ones up to rounding: averaged.
-        self.gram_iv = (&gram + gram.transpose()) * 0.5;
-        self.zty = zty;
+        self.fit_on(columns, &xty, &zty, yty)
     }
 
     /// Residual of a subset fit at every row.
@@ -264,6 +249,17 @@ impl Design {
     /// Weighted least squares on a subset of the columns (instrumental variables for a
     /// paired design, see the module doc).
     pub fn fit(&self, columns: &[usize]) -> SubsetFit {
+        self.fit_on(columns, &self.xty, &self.zty, self.yty)
+    }
+
+    /// [`Design::fit`] with the target's cross products given.
+    fn fit_on(
+        &self,
+        columns: &[usize],
+        xty: &DVector<f64>,
+        zty: &DVector<f64>,
+        yty: f64,
+    ) -> SubsetFit {
         let p = columns.len();
         let n = self.effective_rows();
         if p == 0 {
@@ -271,19 +267,19 @@ impl Design {
                 columns: vec![],
                 theta: DVector::zeros(0),
                 covariance: DMatrix::zeros(0, 0),
-                rss: self.yty,
-                sigma2: self.yty / n.max(1.0),
+                rss: yty,
+                sigma2: yty / n.max(1.0),
                 rank: 0,
             };
         }
         let g = DMatrix::from_fn(p, p, |i, j| self.gram[(columns[i], columns[j])]);
-        let b = DVector::from_fn(p, |i, _| self.xty[columns[i]]);
+        let b = DVector::from_fn(p, |i, _| xty[columns[i]]);
         let scale = DVector::from_fn(p, |i, _| g[(i, i)].max(1e-300).sqrt().recip());
         let paired = self.partner.is_some();
         let (a, rhs) = if paired {
             (
                 DMatrix::from_fn(p, p, |i, j| self.gram_iv[(columns[i], columns[j])]),
-                DVector::from_fn(p, |i, _| self.zty[columns[i]]),
+                DVector::from_fn(p, |i, _| zty[columns[i]]),
             )
         } else {
             (g.clone(), b.clone())
@@ -307,8 +303,7 @@ impl Design {
         // Back to the unscaled coefficients.
         let inverse = DMatrix::from_fn(p, p, |i, j| inverse[(i, j)] * scale[i] * scale[j]);
         let theta = &inverse * &rhs;
-        let rss =
-            (self.yty - 2.0 * theta.dot(&b) + (theta.transpose() * &g * &theta)[(0, 0)]).max(0.0);
+        let rss = (yty - 2.0 * theta.dot(&b) + (theta.transpose() * &g * &theta)[(0, 0)]).max(0.0);
         let (sigma2, covariance) = if paired {
             let sigma2 = rss / (self.weights.sum() - rank as f64).max(1.0);
             (sigma2, &inverse * &g * &inverse * (2.0 * sigma2))
@@ -413,6 +408,21 @@ impl Design {
     }
 }
 
+/// `m^T m`: for a large `m` one blocked product (`matrixmultiply`) on a transposed view of
+/// the same storage; nalgebra takes its other paths only for small matrices, which do not
+/// accept such a view (they read it as contiguous), so a small `m` goes by `tr_mul`.
+pub fn transpose_product(m: &DMatrix<f64>) -> DMatrix<f64> {
+    let (rows, columns) = m.shape();
+    // nalgebra's `gemm` hands over to `matrixmultiply` above this size in every dimension.
+    const BLOCKED_ABOVE: usize = 5;
+    if rows <= BLOCKED_ABOVE || columns <= BLOCKED_ABOVE {
+        return m.tr_mul(m);
+    }
+    let transposed =
+        nalgebra::DMatrixView::from_slice_with_strides(m.as_slice(), columns, rows, rows, 1);
+    transposed * m
+}
+
 fn pseudo_inverse(m: &DMatrix<f64>) -> Option<DMatrix<f64>> {
     m.clone().pseudo_inverse(1e-12 * m.amax().max(1e-300)).ok()
 }
@@ -481,6 +491,86 @@ mod tests {
             assert_eq!(robust.xty, plain.xty);
             assert_eq!(robust.zty, plain.zty);
             assert_eq!(robust.yty, plain.yty);
+        }
+    }
+
+    /// The Gram matrices (from one blocked product of the pair sums and differences) are
+    /// their definitions `sum_k w_k x_k x_k^T` and `sum_k w_k x_p(k) x_k^T`, to rounding, with
+    /// unequal weights in the pairs (made equal: the smaller), with and without partners.
+    #[test]
+    fn grams_are_their_definitions() {
+        let (n, p) = (60, 7);
+        let x = DMatrix::from_fn(n, p, |i, j| {
+            ((i * (j + 3)) as f64 * 0.41).sin() + 0.1 * j as f64
+        });
+        let y = DVector::from_fn(n, |i, _| (i as f64 * 0.23).cos());
+        let partner: Vec<usize> = (0..n).map(|i| (i + n / 2) % n).collect();
+        for partner in [None, Some(partner)] {
+            let mut design = Design::paired(x.clone(), y.clone(), partner.clone());
+            design.weights = DVector::from_fn(n, |i, _| 0.2 + (i % 5) as f64 * 0.3);
+            design.refresh();
+            let w = &design.weights;
+            if let Some(pp) = &partner {
+                assert!((0..n).all(|i| w[i] == w[pp[i]]), "equal weights in a pair");
+            }
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + b.abs());
+            for i in 0..p {
+                let xty: f64 = (0..n).map(|k| w[k] * x[(k, i)] * y[k]).sum();
+                assert!(close(design.xty[i], xty));
+                for j in 0..p {
+                    let g: f64 = (0..n).map(|k| w[k] * x[(k, i)] * x[(k, j)]).sum();
+                    assert!(close(design.gram[(i, j)], g), "{i} {j}");
+                    if let Some(pp) = &partner {
+                        let g: f64 = (0..n).map(|k| w[k] * x[(pp[k], i)] * x[(k, j)]).sum();
+                        assert!(close(design.gram_iv[(i, j)], g), "iv {i} {j}");
+                    }
+                }
+                if let Some(pp) = &partner {
+                    let zty: f64 = (0..n).map(|k| w[k] * x[(pp[k], i)] * y[k]).sum();
+                    assert!(close(design.zty[i], zty));
+                }
+            }
+            let yty: f64 = (0..n).map(|k| w[k] * y[k] * y[k]).sum();
+            assert!(close(design.yty, yty));
+        }
+    }
+
+    /// A fit on the target moved by some columns' contribution, from the Gram matrices alone,
+    /// is the fit of a design built on that target.
+    #[test]
+    fn fit_with_added_is_a_fit_on_the_moved_target() {
+        let (n, p) = (80, 5);
+        let x = DMatrix::from_fn(n, p, |i, j| ((i * (j + 2)) as f64 * 0.29).sin());
+        let y = DVector::from_fn(n, |i, _| {
+            (i as f64 * 0.17).cos() + if i % 13 == 0 { 4.0 } else { 0.0 }
+        });
+        let partner: Vec<usize> = (0..n).map(|i| i ^ 1).collect();
+        for partner in [None, Some(partner)] {
+            let (design, _) = Design::paired_robust(x.clone(), y.clone(), partner.clone());
+            let (added, theta) = ([1, 3], [0.7, -1.3]);
+            let mut moved = y.clone();
+            for (&c, &t) in added.iter().zip(&theta) {
+                moved.axpy(t, &x.column(c), 1.0);
+            }
+            let mut rebuilt = Design::paired(x.clone(), moved, partner);
+            rebuilt.weights = design.weights.clone();
+            rebuilt.refresh();
+            let columns = [0, 2, 4];
+            let (a, b) = (
+                design.fit_with_added(&columns, &added, &theta),
+                rebuilt.fit(&columns),
+            );
+            assert!(
+                (a.rss - b.rss).abs() <= 1e-10 * b.rss,
+                "{} {}",
+                a.rss,
+                b.rss
+            );
+            for j in 0..columns.len() {
+                assert!((a.theta[j] - b.theta[j]).abs() <= 1e-10 * (1.0 + b.theta[j].abs()));
+                let (va, vb) = (a.covariance[(j, j)], b.covariance[(j, j)]);
+                assert!((va - vb).abs() <= 1e-9 * vb, "{va} {vb}");
+            }
         }
     }
 

@@ -93,6 +93,20 @@ impl ZeroPhaseLowPass {
         }
     }
 
+    /// [`ZeroPhaseLowPass::apply`] on every series, four at a time through
+    /// [`ZeroPhaseLowPass::apply_many`] (the same numbers, bit for bit).
+    pub fn apply_all(&self, xs: &mut [Vec<f64>]) {
+        let mut chunks = xs.chunks_exact_mut(4);
+        for chunk in &mut chunks {
+            let four: &mut [Vec<f64>; 4] = chunk.try_into().expect("chunks of four");
+            self.apply_many(four);
+        }
+        chunks
+            .into_remainder()
+            .iter_mut()
+            .for_each(|x| self.apply(x));
+    }
+
     /// L2 norm of the filter's impulse response (noise gain for white noise).
     pub fn noise_gain(&self, with_derivative_dt: Option<f64>) -> f64 {
         let n = 2001;

@@ -346,19 +346,11 @@ impl<'a> Search<'a> {
                 let rest: Vec<usize> = all.iter().copied().filter(|c| !own.contains(c)).collect();
                 // Without the effect: its present contribution (linearised) goes back into the
                 // target, and the others are re-fitted.
-                let mut target = self.design_fit.y.clone();
-                for &c in &own {
-                    let (_, index) = self.candidates.kept[c];
-                    target.axpy(self.theta[index], &self.design_fit.x.column(c), 1.0);
-                }
-                let mut without = Design::paired(
-                    self.design_fit.x.clone(),
-                    target,
-                    self.design_fit.partner().map(|p| p.to_vec()),
-                );
-                without.weights = self.design_fit.weights.clone();
-                without.refresh();
-                let reduced = without.fit(&rest);
+                let values: Vec<f64> = own
+                    .iter()
+                    .map(|&c| self.theta[self.candidates.kept[c].1])
+                    .collect();
+                let reduced = self.design_fit.fit_with_added(&rest, &own, &values);
                 let k = (full.rank.saturating_sub(reduced.rank)).max(1) as f64;
                 // Wald test of the effect's whole coefficients (linearisation point plus the
                 // increment) in the full set.
