@@ -411,10 +411,29 @@ pub(super) fn estimate(
     grid.sort_by(f64::total_cmp);
     let mut best_lag = (f64::INFINITY, 0.0);
     let mut best_index = 0;
-    let grid_fits = super::parallel_map(&grid, threads, |&tau| fit_of(tau).0);
-    for (i, (&tau, &min)) in grid.iter().zip(&grid_fits).enumerate() {
+    // Coarse to fine: every other grid point, then the neighbours of the best (the same
+    // choice as the whole grid when the fit is unimodal along it).
+    let coarse: Vec<usize> = (0..grid.len()).step_by(2).collect();
+    let mut fits: Vec<(usize, f64)> =
+        super::parallel_map(&coarse, threads, |&i| (i, fit_of(grid[i]).0));
+    let best_coarse = fits
+        .iter()
+        .fold(
+            (0, f64::INFINITY),
+            |b, &(i, v)| if v < b.1 { (i, v) } else { b },
+        )
+        .0;
+    let fine: Vec<usize> = [best_coarse.wrapping_sub(1), best_coarse + 1]
+        .into_iter()
+        .filter(|i| *i < grid.len())
+        .collect();
+    fits.extend(super::parallel_map(&fine, threads, |&i| {
+        (i, fit_of(grid[i]).0)
+    }));
+    fits.sort_by_key(|&(i, _)| i);
+    for &(i, min) in &fits {
         if min < best_lag.0 {
-            best_lag = (min, tau);
+            best_lag = (min, grid[i]);
             best_index = i;
         }
     }

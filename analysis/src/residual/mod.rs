@@ -391,10 +391,10 @@ impl Prepared {
                 outliers += reject_measurement_outliers(segment, &raw, options.threads);
             }
             // Twelve independent series (declared predictions, measurements) through the
-            // filter, spread over the threads.
+            // filter, four at a time.
             let mut series: Vec<Vec<f64>> =
                 raw.iter().chain(&segment.measured_raw).cloned().collect();
-            parallel_for_each_mut(&mut series, options.threads, |x| filter.apply(x));
+            filter.apply_all(&mut series);
             let mut series = series.into_iter();
             let filtered: [Vec<f64>; 6] = std::array::from_fn(|_| series.next().unwrap());
             declared_raw.push(raw);
@@ -438,6 +438,40 @@ impl Prepared {
         self.predictions_with(model, None, None, 1)
     }
 
+    /// The unfiltered predictions of [`Prepared::predictions_with`].
+    fn predictions_raw(
+        &self,
+        model: &CorrectedModel,
+        reuse: Option<&[Vec<multirotor::airframe::Wrench>]>,
+        mut keep: Option<&mut Vec<Vec<multirotor::airframe::Wrench>>>,
+        threads: usize,
+    ) -> Vec<[Vec<f64>; 6]> {
+        if let Some(kept) = keep.as_mut() {
+            kept.resize_with(self.segments.len(), Vec::new);
+        }
+        self.segments
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let n = s.len();
+                let mut p: [Vec<f64>; 6] = std::array::from_fn(|_| vec![0.0; n]);
+                let wrenches = match (reuse, keep.as_mut()) {
+                    (Some(r), _) => Wrenches::Reuse(&r[i]),
+                    (None, Some(k)) => Wrenches::Store(&mut k[i]),
+                    (None, None) => Wrenches::Compute,
+                };
+                s.predict_parallel(model, &mut p, wrenches, threads);
+                p
+            })
+            .collect()
+    }
+
+    /// Every segment's six channels through the filter, interleaved
+    /// ([`ZeroPhaseLowPass::apply_many`]: the same numbers as one at a time).
+    fn filter_all(&self, series: &mut [[Vec<f64>; 6]]) {
+        series.iter_mut().for_each(|p| self.filter.apply_many(p));
+    }
+
     /// [`Prepared::predictions`], reusing the rotors' wrenches given per segment (see
     /// [`Wrenches::Reuse`]) or keeping them.
     fn predictions_with(
@@ -462,11 +496,7 @@ impl Prepared {
                     (None, None) => Wrenches::Compute,
                 };
                 s.predict_parallel(model, &mut p, wrenches, threads);
-                if threads > 1 {
-                    parallel_for_each_mut(&mut p, threads, |x| self.filter.apply(x));
-                } else {
-                    self.filter.apply_many(&mut p);
-                }
+                self.filter.apply_many(&mut p);
                 p
             })
             .collect()
@@ -748,6 +778,7 @@ type Reference = (
     [f64; model::PARAMETER_COUNT],
     Vec<f64>,
     Vec<Vec<multirotor::airframe::Wrench>>,
+    Vec<[Vec<f64>; 6]>,
 );
 
 /// Regressor columns as a `rows x columns` matrix.
@@ -800,6 +831,7 @@ impl<'a> Linearisation<'a> {
                     [0.0; model::PARAMETER_COUNT],
                     p.stack(&p.declared_filtered, &floor),
                     p.declared_wrenches.clone(),
+                    p.declared_raw.clone(),
                 )
             })
         };
@@ -827,23 +859,23 @@ impl<'a> Linearisation<'a> {
     }
 
     fn reference(&mut self, side: usize, theta: &[f64; model::PARAMETER_COUNT]) -> Vec<f64> {
-        if let Some((at, r, _)) = &self.reference[side] {
+        if let Some((at, r, ..)) = &self.reference[side] {
             if at == theta {
                 return r.clone();
             }
         }
         let prepared = self.side(side);
         let mut wrenches = Vec::new();
-        let r = prepared.stack(
-            &prepared.predictions_with(
-                &corrected_model(self.base, theta),
-                None,
-                Some(&mut wrenches),
-                self.options.threads,
-            ),
-            &self.floor,
+        let raw = prepared.predictions_raw(
+            &corrected_model(self.base, theta),
+            None,
+            Some(&mut wrenches),
+            self.options.threads,
         );
-        self.reference[side] = Some((*theta, r.clone(), wrenches));
+        let mut filtered = raw.clone();
+        prepared.filter_all(&mut filtered);
+        let r = prepared.stack(&filtered, &self.floor);
+        self.reference[side] = Some((*theta, r.clone(), wrenches, raw));
         r
     }
 
@@ -874,10 +906,11 @@ impl<'a> Linearisation<'a> {
         let (base, floor) = (self.base, self.floor);
         let rows = prepared.row_count();
         // The rotors' wrenches at `theta`, for the columns that do not move them.
-        let wrenches_here = self.reference[side]
-            .as_ref()
-            .filter(|(at, ..)| at == theta)
-            .map(|(_, _, w)| w.as_slice());
+        let here = self.reference[side].as_ref().filter(|(at, ..)| at == theta);
+        let wrenches_here = here.map(|(_, _, w, _)| w.as_slice());
+        // The raw predictions at `theta`: a channel the moved coefficient leaves exactly as it
+        // was has a zero column there, with no pass through the filter.
+        let raw_here = here.map(|(.., raw)| raw.as_slice());
         let work = |&(effect, index): &(Effect, usize)| -> Vec<f64> {
             if effect == Effect::ImuBias {
                 // An offset added to the specific force: the column is 1 (divided by the
@@ -891,15 +924,32 @@ impl<'a> Linearisation<'a> {
             let mut moved = *theta;
             moved[index] += step;
             let reuse = wrenches_here.filter(|_| !effect.moves_rotor_wrench());
-            let shifted = prepared.stack(
-                &prepared.predictions_with(&corrected_model(base, &moved), reuse, None, 1),
-                &floor,
-            );
-            shifted
-                .iter()
-                .zip(reference)
-                .map(|(a, b)| (a - b) / step)
-                .collect()
+            let mut raw = prepared.predictions_raw(&corrected_model(base, &moved), reuse, None, 1);
+            let unchanged: [bool; 6] = std::array::from_fn(|c| {
+                raw_here.is_some_and(|r| raw.iter().zip(r).all(|(a, b)| a[c] == b[c]))
+            });
+            for series in &mut raw {
+                let mut changed: Vec<Vec<f64>> = (0..6)
+                    .filter(|&c| !unchanged[c])
+                    .map(|c| std::mem::take(&mut series[c]))
+                    .collect();
+                prepared.filter.apply_all(&mut changed);
+                let mut changed = changed.into_iter();
+                for c in (0..6).filter(|&c| !unchanged[c]) {
+                    series[c] = changed.next().unwrap();
+                }
+            }
+            let mut column = vec![0.0; 6 * rows];
+            for c in (0..6).filter(|&c| !unchanged[c]) {
+                let mut i = c * rows;
+                for (s, kept) in prepared.rows.iter().enumerate() {
+                    for &k in kept {
+                        column[i] = (raw[s][c][k] / floor[c] - reference[i]) / step;
+                        i += 1;
+                    }
+                }
+            }
+            column
         };
         let computed = parallel_map(&todo, self.options.threads, work);
         for (key, column) in todo.into_iter().zip(computed) {
