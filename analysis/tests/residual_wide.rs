@@ -148,29 +148,11 @@ fn a_known_sensor_delay_is_recovered_and_removed_before_the_fit() {
             "{case:?}: {d:?}"
         );
         // Removed, the delay is no longer read as a motor lag (as it is when not removed,
-        // see the test below), and a hidden rotor drag is found with its truth inside its
-        // interval. What the estimate's error leaves (a few tenths of a millisecond to one)
-        // can still be taken by a rate-damping term (`induced_inflow` in three of the seven
-        // flights, with a coefficient of 1-5 % of a real one's), so "nothing else" is not
-        // asserted here.
-        assert!(
-            !names(&a).contains(&"motor_lag"),
-            "{case:?}: selected {:?}",
-            names(&a)
-        );
-        for (effect, _) in &truths {
-            let only: Truths = truths.iter().filter(|t| t.0 == *effect).cloned().collect();
-            let trimmed = Analysis {
-                selected: a
-                    .selected
-                    .iter()
-                    .filter(|s| s.effect == *effect)
-                    .cloned()
-                    .collect(),
-                ..a.clone()
-            };
-            assert_found(case, &trimmed, &only);
-        }
+        // see the test below), a hidden rotor drag is found with its truth inside its
+        // interval, and nothing else is selected: what the estimate's error leaves (a few
+        // tenths of a millisecond) is fitted beside every test as a residual delay, not
+        // taken by a rate-damping candidate.
+        assert_found(case, &a, &truths);
     }
 }
 

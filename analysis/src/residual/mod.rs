@@ -518,6 +518,26 @@ impl Prepared {
         out
     }
 
+    /// The time derivative (centred difference) of per-segment channel series at the kept
+    /// rows, stacked like [`Prepared::stack`]: how the stacked series moves when the
+    /// measurements are shifted in time, the column of a residual delay.
+    fn stack_rate(&self, series: &[[Vec<f64>; 6]], floor: &[f64; 6]) -> Vec<f64> {
+        let n = self.row_count();
+        let mut out = vec![0.0; 6 * n];
+        for c in 0..6 {
+            let mut i = 0;
+            for (s, rows) in self.rows.iter().enumerate() {
+                let (x, dt) = (&series[s][c], self.segments[s].dt_s);
+                for &k in rows {
+                    let (a, b) = (k.saturating_sub(1), (k + 1).min(x.len() - 1));
+                    out[c * n + i] = (x[b] - x[a]) / ((b - a).max(1) as f64 * dt) / floor[c];
+                    i += 1;
+                }
+            }
+        }
+        out
+    }
+
     fn residual(&self, model: &CorrectedModel, floor: &[f64; 6]) -> Vec<f64> {
         let predicted = self.predictions(model);
         let m = self.stack(&self.measured, floor);
@@ -779,6 +799,7 @@ type Reference = (
     Vec<f64>,
     Vec<Vec<multirotor::airframe::Wrench>>,
     Vec<[Vec<f64>; 6]>,
+    Vec<f64>,
 );
 
 /// Regressor columns as a `rows x columns` matrix.
@@ -813,6 +834,10 @@ struct Linearisation<'a> {
     /// Per side, the instrument partner of each stacked row (paired data, see
     /// [`select`]).
     partner: [Option<Vec<usize>>; 2],
+    /// Whether a sensor delay was removed before the fit: then what its estimate's error
+    /// leaves (a residual delay) is a nuisance column of every test ([`Linearisation::
+    /// residual_delay_column`]).
+    pub residual_delay: bool,
 }
 
 impl<'a> Linearisation<'a> {
@@ -832,6 +857,7 @@ impl<'a> Linearisation<'a> {
                     p.stack(&p.declared_filtered, &floor),
                     p.declared_wrenches.clone(),
                     p.declared_raw.clone(),
+                    p.stack_rate(&p.declared_filtered, &floor),
                 )
             })
         };
@@ -847,7 +873,24 @@ impl<'a> Linearisation<'a> {
             options,
             columns: Default::default(),
             lag: None,
+            residual_delay: false,
         }
+    }
+
+    /// The column of a residual sensor delay on one side at `theta`: the time derivative of
+    /// the predictions (a measurement late by `e` reads `p(t - e) = p(t) - e dp/dt`; the
+    /// column's coefficient is `-e`).
+    fn residual_delay_column(
+        &mut self,
+        side: usize,
+        theta: &[f64; model::PARAMETER_COUNT],
+    ) -> Vec<f64> {
+        self.reference(side, theta);
+        self.reference[side]
+            .as_ref()
+            .expect("a reference")
+            .4
+            .clone()
     }
 
     fn side(&self, side: usize) -> &'a Prepared {
@@ -875,7 +918,8 @@ impl<'a> Linearisation<'a> {
         let mut filtered = raw.clone();
         prepared.filter_all(&mut filtered);
         let r = prepared.stack(&filtered, &self.floor);
-        self.reference[side] = Some((*theta, r.clone(), wrenches, raw));
+        let rate = prepared.stack_rate(&filtered, &self.floor);
+        self.reference[side] = Some((*theta, r.clone(), wrenches, raw, rate));
         r
     }
 
@@ -907,10 +951,10 @@ impl<'a> Linearisation<'a> {
         let rows = prepared.row_count();
         // The rotors' wrenches at `theta`, for the columns that do not move them.
         let here = self.reference[side].as_ref().filter(|(at, ..)| at == theta);
-        let wrenches_here = here.map(|(_, _, w, _)| w.as_slice());
+        let wrenches_here = here.map(|(_, _, w, ..)| w.as_slice());
         // The raw predictions at `theta`: a channel the moved coefficient leaves exactly as it
         // was has a zero column there, with no pass through the filter.
-        let raw_here = here.map(|(.., raw)| raw.as_slice());
+        let raw_here = here.map(|(_, _, _, raw, _)| raw.as_slice());
         let work = |&(effect, index): &(Effect, usize)| -> Vec<f64> {
             if effect == Effect::ImuBias {
                 // An offset added to the specific force: the column is 1 (divided by the
@@ -1868,6 +1912,7 @@ pub fn analyse_with_commands(
         options,
         pairs.is_some() || !spins_reversed,
     );
+    lin.residual_delay = data.sensor_delay.is_some_and(|d| d.applied_s != 0.0);
     let (y_fit, y_heldout, fit_columns, _, _) =
         lin.build(&zero, &candidate_coefficients, false, true);
     timer.phase("first linearisation");

@@ -46,7 +46,12 @@ pub(super) fn designs(
     theta: &[f64; model::PARAMETER_COUNT],
     lag_selected: bool,
 ) -> (Design, Design, f64, usize) {
-    let (y_f, y_h, cf, ch, tau) = lin.build(theta, kept, lag_selected, true);
+    let (y_f, y_h, mut cf, mut ch, tau) = lin.build(theta, kept, lag_selected, true);
+    if lin.residual_delay {
+        // The residual delay's column last (see `Search::nuisance`).
+        cf.push(lin.residual_delay_column(0, theta));
+        ch.push(lin.residual_delay_column(1, theta));
+    }
     let (df, down) = lin.robust_design(0, &cf, y_f);
     let (dh, _) = lin.robust_design(1, &ch, y_h);
     (df, dh, tau, down)
@@ -71,6 +76,11 @@ pub(super) struct Search<'a> {
     pub design_heldout: Design,
     pub lag_tau: f64,
     pub robust_downweighted: usize,
+    /// Columns fitted beside every test but never selected: the residual sensor delay's
+    /// (after the kept candidates) when a delay was removed. A delay estimated a fraction
+    /// of a millisecond off leaves a moment and force that follow the time derivative of
+    /// the predictions, which a rate-damping candidate would otherwise take.
+    pub nuisance: Vec<usize>,
 }
 
 impl<'a> Search<'a> {
@@ -85,7 +95,13 @@ impl<'a> Search<'a> {
         let theta = [0.0; model::PARAMETER_COUNT];
         let (design_fit, design_heldout, lag_tau, robust_downweighted) =
             designs(&mut lin, &candidates.kept, &theta, false);
+        let nuisance = if lin.residual_delay {
+            vec![candidates.kept.len()]
+        } else {
+            Vec::new()
+        };
         Search {
+            nuisance,
             lin,
             candidates,
             fit,
@@ -117,6 +133,7 @@ impl<'a> Search<'a> {
                 .iter()
                 .chain(self.ambiguous.iter().flatten())
                 .flat_map(|e| self.candidates.columns_of(*e))
+                .chain(self.nuisance.iter().copied())
                 .collect();
             let fit0 = self.design_fit.fit(&current);
             let heldout0 = self.design_heldout.rss_of(&current, &fit0.theta);
@@ -298,9 +315,10 @@ impl<'a> Search<'a> {
                 .selected_effects
                 .iter()
                 .flat_map(|e| self.candidates.columns_of(*e))
+                .chain(self.nuisance.iter().copied())
                 .collect();
             let full = self.design_fit.fit(&all);
-            let inflation = if all.is_empty() {
+            let inflation = if all.len() == self.nuisance.len() {
                 1.0
             } else {
                 autocorrelation_inflation(&self.design_fit.residual(&all, &full.theta), 6)
@@ -460,9 +478,13 @@ impl<'a> Search<'a> {
         let mut selected = Vec::new();
         if !self.selected_effects.is_empty() {
             let (chosen, coefficients, _) = self.candidates.chosen_of(&self.selected_effects);
-            let mut last_fit = self.design_fit.fit(&chosen);
-            last_fit.covariance *=
-                autocorrelation_inflation(&self.design_fit.residual(&chosen, &last_fit.theta), 6);
+            // The nuisance columns after the chosen ones: positions `0..chosen.len()` stay.
+            let with_nuisance: Vec<usize> = chosen.iter().chain(&self.nuisance).copied().collect();
+            let mut last_fit = self.design_fit.fit(&with_nuisance);
+            last_fit.covariance *= autocorrelation_inflation(
+                &self.design_fit.residual(&with_nuisance, &last_fit.theta),
+                6,
+            );
             let dof = (self.design_fit.effective_rows() - last_fit.rank as f64).max(1.0);
             let t = select::t_975(dof);
             for &effect in &self.selected_effects {
