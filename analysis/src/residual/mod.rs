@@ -315,14 +315,43 @@ impl Prepared {
     /// alternate samples (see [`Segment::half`]), the measurements as cleaned here, each
     /// half's rows those of its partner too. Stacked, each row's partner (the same row of
     /// the other half, one sample apart) is its instrument ([`Prepared::partner`]).
-    fn paired(&self, options: &Options, decimation: usize, declared: &CorrectedModel) -> Prepared {
+    ///
+    /// `same_model`: `declared` is the model this data was prepared with, so the halves take
+    /// their rotors' wrenches from it (a half's sample has the full segment's state and
+    /// speeds at that sample, hence the same wrench).
+    fn paired(
+        &self,
+        options: &Options,
+        decimation: usize,
+        declared: &CorrectedModel,
+        same_model: bool,
+    ) -> Prepared {
         let halves = self
             .segments
             .iter()
             .flat_map(|s| [s.half(1), s.half(0)])
             .collect();
-        let mut prepared =
-            Prepared::build(halves, options, decimation.div_ceil(2), declared, false).0;
+        let wrenches = same_model.then(|| {
+            self.declared_wrenches
+                .iter()
+                .flat_map(|w| {
+                    [1, 0].map(|parity| {
+                        (0..w.len() / 2)
+                            .map(|k| w[2 * k + parity])
+                            .collect::<Vec<_>>()
+                    })
+                })
+                .collect()
+        });
+        let mut prepared = Prepared::build_with(
+            halves,
+            options,
+            decimation.div_ceil(2),
+            declared,
+            false,
+            wrenches,
+        )
+        .0;
         for pair in prepared.rows.chunks_mut(2) {
             let common: Vec<usize> = pair[0]
                 .iter()
@@ -367,6 +396,27 @@ impl Prepared {
         declared: &CorrectedModel,
         reject_outliers: bool,
     ) -> (Prepared, usize) {
+        Prepared::build_with(
+            segments,
+            options,
+            decimation,
+            declared,
+            reject_outliers,
+            None,
+        )
+    }
+
+    /// [`Prepared::build`] with the declared model's rotor wrenches given per segment
+    /// (`known`) instead of computed.
+    fn build_with(
+        segments: Vec<Segment>,
+        options: &Options,
+        decimation: usize,
+        declared: &CorrectedModel,
+        reject_outliers: bool,
+        known: Option<Vec<Vec<multirotor::airframe::Wrench>>>,
+    ) -> (Prepared, usize) {
+        let mut known = known.map(|k| k.into_iter());
         let mut outliers = 0;
         let mut measured = Vec::new();
         let mut rows = Vec::new();
@@ -380,13 +430,27 @@ impl Prepared {
             segment.cache_still_air(&declared.vehicle.airframe);
             let n = segment.len();
             let mut raw: [Vec<f64>; 6] = std::array::from_fn(|_| vec![0.0; n]);
-            let mut wrenches = Vec::new();
-            segment.predict_parallel(
-                declared,
-                &mut raw,
-                Wrenches::Store(&mut wrenches),
-                options.threads,
-            );
+            let wrenches = match known.as_mut().and_then(|k| k.next()) {
+                Some(given) => {
+                    segment.predict_parallel(
+                        declared,
+                        &mut raw,
+                        Wrenches::Reuse(&given),
+                        options.threads,
+                    );
+                    given
+                }
+                None => {
+                    let mut wrenches = Vec::new();
+                    segment.predict_parallel(
+                        declared,
+                        &mut raw,
+                        Wrenches::Store(&mut wrenches),
+                        options.threads,
+                    );
+                    wrenches
+                }
+            };
             if reject_outliers {
                 outliers += reject_measurement_outliers(segment, &raw, options.threads);
             }
@@ -782,15 +846,14 @@ fn layout_gains(prepared: &Prepared, predicted: &[[Vec<f64>; 6]]) -> [(f64, f64)
 }
 
 /// A lag search: the point, the best time constant, its fitting and held-out columns.
-type LagSearch = (
-    [f64; model::PARAMETER_COUNT],
-    f64,
-    Vec<f64>,
-    Option<Vec<f64>>,
-);
+type LagSearch = ([f64; model::PARAMETER_COUNT], f64, Column, Option<Column>);
+
+/// A regressor column (stacked, floor-normalised), shared between the cache and the designs
+/// built from it.
+type Column = std::sync::Arc<Vec<f64>>;
 
 /// A column of the design and the parameter vector it was computed at.
-type CachedColumn = ([f64; model::PARAMETER_COUNT], Vec<f64>);
+type CachedColumn = ([f64; model::PARAMETER_COUNT], Column);
 
 /// Stacked reference predictions at a parameter vector and the rotors' wrenches (per
 /// segment) that gave them.
@@ -803,8 +866,12 @@ type Reference = (
 );
 
 /// Regressor columns as a `rows x columns` matrix.
-fn to_matrix(cols: &[Vec<f64>], rows: usize) -> DMatrix<f64> {
-    DMatrix::from_fn(rows, cols.len(), |i, j| cols[j][i])
+fn to_matrix<C: std::borrow::Borrow<Vec<f64>>>(cols: &[C], rows: usize) -> DMatrix<f64> {
+    let mut m = DMatrix::zeros(rows, cols.len());
+    for (out, column) in m.as_mut_slice().chunks_exact_mut(rows.max(1)).zip(cols) {
+        out.copy_from_slice(&column.borrow()[..rows]);
+    }
+    m
 }
 
 /// Residuals and regressor columns of the fitting and held-out segments at a parameter
@@ -884,13 +951,15 @@ impl<'a> Linearisation<'a> {
         &mut self,
         side: usize,
         theta: &[f64; model::PARAMETER_COUNT],
-    ) -> Vec<f64> {
+    ) -> Column {
         self.reference(side, theta);
-        self.reference[side]
-            .as_ref()
-            .expect("a reference")
-            .4
-            .clone()
+        Column::new(
+            self.reference[side]
+                .as_ref()
+                .expect("a reference")
+                .4
+                .clone(),
+        )
     }
 
     fn side(&self, side: usize) -> &'a Prepared {
@@ -930,7 +999,7 @@ impl<'a> Linearisation<'a> {
         theta: &[f64; model::PARAMETER_COUNT],
         coefficients: &[(Effect, usize)],
         reference: &[f64],
-    ) -> Vec<Vec<f64>> {
+    ) -> Vec<Column> {
         let valid = |effect: Effect, at: &[f64; model::PARAMETER_COUNT]| {
             (0..model::PARAMETER_COUNT).all(|j| {
                 at[j] == theta[j]
@@ -997,7 +1066,7 @@ impl<'a> Linearisation<'a> {
         };
         let computed = parallel_map(&todo, self.options.threads, work);
         for (key, column) in todo.into_iter().zip(computed) {
-            self.columns[side].insert(key, (*theta, column));
+            self.columns[side].insert(key, (*theta, Column::new(column)));
         }
         coefficients
             .iter()
@@ -1097,7 +1166,7 @@ impl<'a> Linearisation<'a> {
 
     /// The regression of one side's columns and residual (paired when the side's data is),
     /// with the Huber weights of the empty model, and the number of rows they down-weight.
-    fn robust_design(&self, side: usize, columns: &[Vec<f64>], y: Vec<f64>) -> (Design, usize) {
+    fn robust_design(&self, side: usize, columns: &[Column], y: Vec<f64>) -> (Design, usize) {
         Design::paired_robust(
             to_matrix(columns, y.len()),
             DVector::from_vec(y),
@@ -1114,7 +1183,7 @@ impl<'a> Linearisation<'a> {
         coefficients: &[(Effect, usize)],
         lag_selected: bool,
         with_heldout: bool,
-    ) -> (Vec<f64>, Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>, f64) {
+    ) -> (Vec<f64>, Vec<f64>, Vec<Column>, Vec<Column>, f64) {
         let lag_index = Effect::MotorLag.range().start;
         let statics: Vec<(Effect, usize)> = coefficients
             .iter()
@@ -1179,13 +1248,13 @@ impl<'a> Linearisation<'a> {
                     .max_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
                     .map(|(i, _, column)| (grid[i], column))
                     .expect("a motor-lag grid");
-                self.lag = Some((*theta, best, column, None));
+                self.lag = Some((*theta, best, Column::new(column), None));
             }
             let (_, best, _, held) = self.lag.as_ref().unwrap();
             let best = *best;
             if with_heldout && held.is_none() {
                 let column = self.lag_column(1, theta, best, &reference_h);
-                self.lag.as_mut().unwrap().3 = Some(column);
+                self.lag.as_mut().unwrap().3 = Some(Column::new(column));
             }
             let (_, _, column_f, column_h) = self.lag.as_ref().unwrap();
             tau_best = best;
@@ -1682,6 +1751,7 @@ fn paired_data(
     data: &Data,
     options: &Options,
     declared_used: &CorrectedModel,
+    same_model: bool,
     notes: &mut Vec<String>,
 ) -> Option<(Prepared, Prepared)> {
     let rate = data.rate_hz;
@@ -1695,8 +1765,10 @@ fn paired_data(
     }
     (options.instrumented && halves_resolve).then(|| {
         (
-            data.fit.paired(options, data.decimation, declared_used),
-            data.heldout.paired(options, data.decimation, declared_used),
+            data.fit
+                .paired(options, data.decimation, declared_used, same_model),
+            data.heldout
+                .paired(options, data.decimation, declared_used, same_model),
         )
     })
 }
@@ -1705,11 +1777,11 @@ fn paired_data(
 /// notes the effects left without any; returns the kept ones and their fitting columns.
 fn screen_candidates(
     candidate_coefficients: &[(Effect, usize)],
-    fit_columns: Vec<Vec<f64>>,
+    fit_columns: Vec<Column>,
     rows_fit: f64,
     options: &Options,
     not_applicable: &mut Vec<(Effect, String)>,
-) -> (stepwise::Candidates, Vec<Vec<f64>>) {
+) -> (stepwise::Candidates, Vec<Column>) {
     let mut kept_coefficients = Vec::new();
     let mut kept_fit = Vec::new();
     for (coef, col_f) in candidate_coefficients.iter().zip(fit_columns) {
@@ -1750,7 +1822,7 @@ type Correlations = (Vec<(String, [f64; 6])>, Vec<(String, String, f64)>);
 
 fn candidate_correlations(
     y_fit: &[f64],
-    kept_fit: &[Vec<f64>],
+    kept_fit: &[Column],
     kept: &[(Effect, usize)],
     rows_per_channel: usize,
 ) -> Correlations {
@@ -1897,7 +1969,15 @@ pub fn analyse_with_commands(
 
     let (candidate_coefficients, mut not_applicable) = candidate_coefficients(options, fit, base);
     let declared_used = corrected_model(base, &zero);
-    let pairs = paired_data(&data, options, &declared_used, &mut layout_notes);
+    // The data were prepared with the declared model; the pairs reuse its rotors' wrenches
+    // unless the layout check reversed the spins.
+    let pairs = paired_data(
+        &data,
+        options,
+        &declared_used,
+        !spins_reversed,
+        &mut layout_notes,
+    );
     let (fit_pairs, heldout_pairs) = match &pairs {
         Some((f, h)) => (f, h),
         None => (fit, heldout),
@@ -1913,8 +1993,16 @@ pub fn analyse_with_commands(
         pairs.is_some() || !spins_reversed,
     );
     lin.residual_delay = data.sensor_delay.is_some_and(|d| d.applied_s != 0.0);
-    let (y_fit, y_heldout, fit_columns, _, _) =
-        lin.build(&zero, &candidate_coefficients, false, true);
+    // The fitting columns of every candidate (to screen them); the held-out ones are
+    // computed for the kept candidates only, when the search builds its designs.
+    let (y_fit, _, fit_columns, _, _) = lin.build(&zero, &candidate_coefficients, false, false);
+    let reference_heldout = lin.reference(1, &zero);
+    let y_heldout: Vec<f64> = lin
+        .measured_heldout
+        .iter()
+        .zip(&reference_heldout)
+        .map(|(m, p)| m - p)
+        .collect();
     timer.phase("first linearisation");
     let (candidates, kept_fit) = screen_candidates(
         &candidate_coefficients,
@@ -2218,6 +2306,43 @@ mod tests {
             "{}",
             named.note()
         );
+    }
+
+    /// The halves of alternate samples take the declared model's rotor wrenches from the
+    /// full-rate data they come from: the same wrenches and predictions, to the bit, as
+    /// computed afresh.
+    #[test]
+    fn halves_reuse_the_full_rate_wrenches_exactly() {
+        let preset = multirotor::Preset::shipped("crazyflie21-brushed").unwrap();
+        let mut scenario = synthetic::Scenario::new(
+            preset.clone(),
+            synthetic::Trajectory::Excitation {
+                amplitude_m: 1.6,
+                height_m: 1.0,
+            },
+            4,
+        );
+        scenario.duration_s = 3.0;
+        let log = scenario.generate().unwrap();
+        let base = preset.build().unwrap().airframe;
+        let declared = corrected_model(&base, &[0.0; model::PARAMETER_COUNT]);
+        let options = Options::default();
+        let segment = Segment::from_log(&log, 0..log.len());
+        let (full, _) = Prepared::new(vec![segment], &options, 12, &declared);
+        let (reused, fresh) = (
+            full.paired(&options, 12, &declared, true),
+            full.paired(&options, 12, &declared, false),
+        );
+        assert_eq!(reused.segments.len(), 2);
+        for s in 0..2 {
+            assert!(!reused.declared_wrenches[s].is_empty());
+            assert!(reused.declared_wrenches[s]
+                .iter()
+                .zip(&fresh.declared_wrenches[s])
+                .all(|(a, b)| a.force_n == b.force_n && a.torque_n_m == b.torque_n_m));
+            assert_eq!(reused.declared_raw[s], fresh.declared_raw[s]);
+            assert_eq!(reused.declared_filtered[s], fresh.declared_filtered[s]);
+        }
     }
 
     #[test]
