@@ -93,18 +93,20 @@ impl ZeroPhaseLowPass {
         }
     }
 
-    /// [`ZeroPhaseLowPass::apply`] on every series, four at a time through
-    /// [`ZeroPhaseLowPass::apply_many`] (the same numbers, bit for bit).
+    /// [`ZeroPhaseLowPass::apply`] on every series, four (and the rest together) at a time
+    /// through [`ZeroPhaseLowPass::apply_many`] (the same numbers, bit for bit).
     pub fn apply_all(&self, xs: &mut [Vec<f64>]) {
         let mut chunks = xs.chunks_exact_mut(4);
         for chunk in &mut chunks {
             let four: &mut [Vec<f64>; 4] = chunk.try_into().expect("chunks of four");
             self.apply_many(four);
         }
-        chunks
-            .into_remainder()
-            .iter_mut()
-            .for_each(|x| self.apply(x));
+        let rest = chunks.into_remainder();
+        match rest.len() {
+            3 => self.apply_many::<3>(rest.try_into().expect("three")),
+            2 => self.apply_many::<2>(rest.try_into().expect("two")),
+            _ => rest.iter_mut().for_each(|x| self.apply(x)),
+        }
     }
 
     /// L2 norm of the filter's impulse response (noise gain for white noise).
@@ -227,6 +229,28 @@ mod tests {
         filter.apply_many(&mut many);
         for c in 0..3 {
             assert_eq!(many[c], single[c]);
+        }
+    }
+
+    /// Any number of series at once gives each series' own `apply`, to the bit.
+    #[test]
+    fn apply_all_equals_apply_for_every_count() {
+        let filter = ZeroPhaseLowPass::new(20.0, 500.0);
+        for count in 0..=9 {
+            let series: Vec<Vec<f64>> = (0..count)
+                .map(|c| {
+                    (0..301)
+                        .map(|k| ((k * (c + 2)) as f64 * 0.013).cos())
+                        .collect()
+                })
+                .collect();
+            let mut all = series.clone();
+            filter.apply_all(&mut all);
+            for (one, got) in series.iter().zip(&all) {
+                let mut one = one.clone();
+                filter.apply(&mut one);
+                assert_eq!(&one, got, "{count} series");
+            }
         }
     }
 
