@@ -315,14 +315,43 @@ impl Prepared {
     /// alternate samples (see [`Segment::half`]), the measurements as cleaned here, each
     /// half's rows those of its partner too. Stacked, each row's partner (the same row of
     /// the other half, one sample apart) is its instrument ([`Prepared::partner`]).
-    fn paired(&self, options: &Options, decimation: usize, declared: &CorrectedModel) -> Prepared {
+    ///
+    /// `same_model`: `declared` is the model this data was prepared with, so the halves take
+    /// their rotors' wrenches from it (a half's sample has the full segment's state and
+    /// speeds at that sample, hence the same wrench).
+    fn paired(
+        &self,
+        options: &Options,
+        decimation: usize,
+        declared: &CorrectedModel,
+        same_model: bool,
+    ) -> Prepared {
         let halves = self
             .segments
             .iter()
             .flat_map(|s| [s.half(1), s.half(0)])
             .collect();
-        let mut prepared =
-            Prepared::build(halves, options, decimation.div_ceil(2), declared, false).0;
+        let wrenches = same_model.then(|| {
+            self.declared_wrenches
+                .iter()
+                .flat_map(|w| {
+                    [1, 0].map(|parity| {
+                        (0..w.len() / 2)
+                            .map(|k| w[2 * k + parity])
+                            .collect::<Vec<_>>()
+                    })
+                })
+                .collect()
+        });
+        let mut prepared = Prepared::build_with(
+            halves,
+            options,
+            decimation.div_ceil(2),
+            declared,
+            false,
+            wrenches,
+        )
+        .0;
         for pair in prepared.rows.chunks_mut(2) {
             let common: Vec<usize> = pair[0]
                 .iter()
@@ -367,6 +396,27 @@ impl Prepared {
         declared: &CorrectedModel,
         reject_outliers: bool,
     ) -> (Prepared, usize) {
+        Prepared::build_with(
+            segments,
+            options,
+            decimation,
+            declared,
+            reject_outliers,
+            None,
+        )
+    }
+
+    /// [`Prepared::build`] with the declared model's rotor wrenches given per segment
+    /// (`known`) instead of computed.
+    fn build_with(
+        segments: Vec<Segment>,
+        options: &Options,
+        decimation: usize,
+        declared: &CorrectedModel,
+        reject_outliers: bool,
+        known: Option<Vec<Vec<multirotor::airframe::Wrench>>>,
+    ) -> (Prepared, usize) {
+        let mut known = known.map(|k| k.into_iter());
         let mut outliers = 0;
         let mut measured = Vec::new();
         let mut rows = Vec::new();
@@ -380,21 +430,35 @@ impl Prepared {
             segment.cache_still_air(&declared.vehicle.airframe);
             let n = segment.len();
             let mut raw: [Vec<f64>; 6] = std::array::from_fn(|_| vec![0.0; n]);
-            let mut wrenches = Vec::new();
-            segment.predict_parallel(
-                declared,
-                &mut raw,
-                Wrenches::Store(&mut wrenches),
-                options.threads,
-            );
+            let wrenches = match known.as_mut().and_then(|k| k.next()) {
+                Some(given) => {
+                    segment.predict_parallel(
+                        declared,
+                        &mut raw,
+                        Wrenches::Reuse(&given),
+                        options.threads,
+                    );
+                    given
+                }
+                None => {
+                    let mut wrenches = Vec::new();
+                    segment.predict_parallel(
+                        declared,
+                        &mut raw,
+                        Wrenches::Store(&mut wrenches),
+                        options.threads,
+                    );
+                    wrenches
+                }
+            };
             if reject_outliers {
                 outliers += reject_measurement_outliers(segment, &raw, options.threads);
             }
             // Twelve independent series (declared predictions, measurements) through the
-            // filter, spread over the threads.
+            // filter, four at a time.
             let mut series: Vec<Vec<f64>> =
                 raw.iter().chain(&segment.measured_raw).cloned().collect();
-            parallel_for_each_mut(&mut series, options.threads, |x| filter.apply(x));
+            filter.apply_all(&mut series);
             let mut series = series.into_iter();
             let filtered: [Vec<f64>; 6] = std::array::from_fn(|_| series.next().unwrap());
             declared_raw.push(raw);
@@ -438,6 +502,40 @@ impl Prepared {
         self.predictions_with(model, None, None, 1)
     }
 
+    /// The unfiltered predictions of [`Prepared::predictions_with`].
+    fn predictions_raw(
+        &self,
+        model: &CorrectedModel,
+        reuse: Option<&[Vec<multirotor::airframe::Wrench>]>,
+        mut keep: Option<&mut Vec<Vec<multirotor::airframe::Wrench>>>,
+        threads: usize,
+    ) -> Vec<[Vec<f64>; 6]> {
+        if let Some(kept) = keep.as_mut() {
+            kept.resize_with(self.segments.len(), Vec::new);
+        }
+        self.segments
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let n = s.len();
+                let mut p: [Vec<f64>; 6] = std::array::from_fn(|_| vec![0.0; n]);
+                let wrenches = match (reuse, keep.as_mut()) {
+                    (Some(r), _) => Wrenches::Reuse(&r[i]),
+                    (None, Some(k)) => Wrenches::Store(&mut k[i]),
+                    (None, None) => Wrenches::Compute,
+                };
+                s.predict_parallel(model, &mut p, wrenches, threads);
+                p
+            })
+            .collect()
+    }
+
+    /// Every segment's six channels through the filter, interleaved
+    /// ([`ZeroPhaseLowPass::apply_many`]: the same numbers as one at a time).
+    fn filter_all(&self, series: &mut [[Vec<f64>; 6]]) {
+        series.iter_mut().for_each(|p| self.filter.apply_many(p));
+    }
+
     /// [`Prepared::predictions`], reusing the rotors' wrenches given per segment (see
     /// [`Wrenches::Reuse`]) or keeping them.
     fn predictions_with(
@@ -462,11 +560,7 @@ impl Prepared {
                     (None, None) => Wrenches::Compute,
                 };
                 s.predict_parallel(model, &mut p, wrenches, threads);
-                if threads > 1 {
-                    parallel_for_each_mut(&mut p, threads, |x| self.filter.apply(x));
-                } else {
-                    self.filter.apply_many(&mut p);
-                }
+                self.filter.apply_many(&mut p);
                 p
             })
             .collect()
@@ -481,6 +575,26 @@ impl Prepared {
             for (s, rows) in self.rows.iter().enumerate() {
                 for &k in rows {
                     out[c * n + i] = series[s][c][k] / floor[c];
+                    i += 1;
+                }
+            }
+        }
+        out
+    }
+
+    /// The time derivative (centred difference) of per-segment channel series at the kept
+    /// rows, stacked like [`Prepared::stack`]: how the stacked series moves when the
+    /// measurements are shifted in time, the column of a residual delay.
+    fn stack_rate(&self, series: &[[Vec<f64>; 6]], floor: &[f64; 6]) -> Vec<f64> {
+        let n = self.row_count();
+        let mut out = vec![0.0; 6 * n];
+        for c in 0..6 {
+            let mut i = 0;
+            for (s, rows) in self.rows.iter().enumerate() {
+                let (x, dt) = (&series[s][c], self.segments[s].dt_s);
+                for &k in rows {
+                    let (a, b) = (k.saturating_sub(1), (k + 1).min(x.len() - 1));
+                    out[c * n + i] = (x[b] - x[a]) / ((b - a).max(1) as f64 * dt) / floor[c];
                     i += 1;
                 }
             }
@@ -732,15 +846,14 @@ fn layout_gains(prepared: &Prepared, predicted: &[[Vec<f64>; 6]]) -> [(f64, f64)
 }
 
 /// A lag search: the point, the best time constant, its fitting and held-out columns.
-type LagSearch = (
-    [f64; model::PARAMETER_COUNT],
-    f64,
-    Vec<f64>,
-    Option<Vec<f64>>,
-);
+type LagSearch = ([f64; model::PARAMETER_COUNT], f64, Column, Option<Column>);
+
+/// A regressor column (stacked, floor-normalised), shared between the cache and the designs
+/// built from it.
+type Column = std::sync::Arc<Vec<f64>>;
 
 /// A column of the design and the parameter vector it was computed at.
-type CachedColumn = ([f64; model::PARAMETER_COUNT], Vec<f64>);
+type CachedColumn = ([f64; model::PARAMETER_COUNT], Column);
 
 /// Stacked reference predictions at a parameter vector and the rotors' wrenches (per
 /// segment) that gave them.
@@ -748,11 +861,17 @@ type Reference = (
     [f64; model::PARAMETER_COUNT],
     Vec<f64>,
     Vec<Vec<multirotor::airframe::Wrench>>,
+    Vec<[Vec<f64>; 6]>,
+    Vec<f64>,
 );
 
 /// Regressor columns as a `rows x columns` matrix.
-fn to_matrix(cols: &[Vec<f64>], rows: usize) -> DMatrix<f64> {
-    DMatrix::from_fn(rows, cols.len(), |i, j| cols[j][i])
+fn to_matrix<C: std::borrow::Borrow<Vec<f64>>>(cols: &[C], rows: usize) -> DMatrix<f64> {
+    let mut m = DMatrix::zeros(rows, cols.len());
+    for (out, column) in m.as_mut_slice().chunks_exact_mut(rows.max(1)).zip(cols) {
+        out.copy_from_slice(&column.borrow()[..rows]);
+    }
+    m
 }
 
 /// Residuals and regressor columns of the fitting and held-out segments at a parameter
@@ -782,6 +901,10 @@ struct Linearisation<'a> {
     /// Per side, the instrument partner of each stacked row (paired data, see
     /// [`select`]).
     partner: [Option<Vec<usize>>; 2],
+    /// Whether a sensor delay was removed before the fit: then what its estimate's error
+    /// leaves (a residual delay) is a nuisance column of every test ([`Linearisation::
+    /// residual_delay_column`]).
+    pub residual_delay: bool,
 }
 
 impl<'a> Linearisation<'a> {
@@ -800,6 +923,8 @@ impl<'a> Linearisation<'a> {
                     [0.0; model::PARAMETER_COUNT],
                     p.stack(&p.declared_filtered, &floor),
                     p.declared_wrenches.clone(),
+                    p.declared_raw.clone(),
+                    p.stack_rate(&p.declared_filtered, &floor),
                 )
             })
         };
@@ -815,7 +940,26 @@ impl<'a> Linearisation<'a> {
             options,
             columns: Default::default(),
             lag: None,
+            residual_delay: false,
         }
+    }
+
+    /// The column of a residual sensor delay on one side at `theta`: the time derivative of
+    /// the predictions (a measurement late by `e` reads `p(t - e) = p(t) - e dp/dt`; the
+    /// column's coefficient is `-e`).
+    fn residual_delay_column(
+        &mut self,
+        side: usize,
+        theta: &[f64; model::PARAMETER_COUNT],
+    ) -> Column {
+        self.reference(side, theta);
+        Column::new(
+            self.reference[side]
+                .as_ref()
+                .expect("a reference")
+                .4
+                .clone(),
+        )
     }
 
     fn side(&self, side: usize) -> &'a Prepared {
@@ -827,23 +971,24 @@ impl<'a> Linearisation<'a> {
     }
 
     fn reference(&mut self, side: usize, theta: &[f64; model::PARAMETER_COUNT]) -> Vec<f64> {
-        if let Some((at, r, _)) = &self.reference[side] {
+        if let Some((at, r, ..)) = &self.reference[side] {
             if at == theta {
                 return r.clone();
             }
         }
         let prepared = self.side(side);
         let mut wrenches = Vec::new();
-        let r = prepared.stack(
-            &prepared.predictions_with(
-                &corrected_model(self.base, theta),
-                None,
-                Some(&mut wrenches),
-                self.options.threads,
-            ),
-            &self.floor,
+        let raw = prepared.predictions_raw(
+            &corrected_model(self.base, theta),
+            None,
+            Some(&mut wrenches),
+            self.options.threads,
         );
-        self.reference[side] = Some((*theta, r.clone(), wrenches));
+        let mut filtered = raw.clone();
+        prepared.filter_all(&mut filtered);
+        let r = prepared.stack(&filtered, &self.floor);
+        let rate = prepared.stack_rate(&filtered, &self.floor);
+        self.reference[side] = Some((*theta, r.clone(), wrenches, raw, rate));
         r
     }
 
@@ -854,7 +999,7 @@ impl<'a> Linearisation<'a> {
         theta: &[f64; model::PARAMETER_COUNT],
         coefficients: &[(Effect, usize)],
         reference: &[f64],
-    ) -> Vec<Vec<f64>> {
+    ) -> Vec<Column> {
         let valid = |effect: Effect, at: &[f64; model::PARAMETER_COUNT]| {
             (0..model::PARAMETER_COUNT).all(|j| {
                 at[j] == theta[j]
@@ -874,10 +1019,11 @@ impl<'a> Linearisation<'a> {
         let (base, floor) = (self.base, self.floor);
         let rows = prepared.row_count();
         // The rotors' wrenches at `theta`, for the columns that do not move them.
-        let wrenches_here = self.reference[side]
-            .as_ref()
-            .filter(|(at, ..)| at == theta)
-            .map(|(_, _, w)| w.as_slice());
+        let here = self.reference[side].as_ref().filter(|(at, ..)| at == theta);
+        let wrenches_here = here.map(|(_, _, w, ..)| w.as_slice());
+        // The raw predictions at `theta`: a channel the moved coefficient leaves exactly as it
+        // was has a zero column there, with no pass through the filter.
+        let raw_here = here.map(|(_, _, _, raw, _)| raw.as_slice());
         let work = |&(effect, index): &(Effect, usize)| -> Vec<f64> {
             if effect == Effect::ImuBias {
                 // An offset added to the specific force: the column is 1 (divided by the
@@ -891,19 +1037,36 @@ impl<'a> Linearisation<'a> {
             let mut moved = *theta;
             moved[index] += step;
             let reuse = wrenches_here.filter(|_| !effect.moves_rotor_wrench());
-            let shifted = prepared.stack(
-                &prepared.predictions_with(&corrected_model(base, &moved), reuse, None, 1),
-                &floor,
-            );
-            shifted
-                .iter()
-                .zip(reference)
-                .map(|(a, b)| (a - b) / step)
-                .collect()
+            let mut raw = prepared.predictions_raw(&corrected_model(base, &moved), reuse, None, 1);
+            let unchanged: [bool; 6] = std::array::from_fn(|c| {
+                raw_here.is_some_and(|r| raw.iter().zip(r).all(|(a, b)| a[c] == b[c]))
+            });
+            for series in &mut raw {
+                let mut changed: Vec<Vec<f64>> = (0..6)
+                    .filter(|&c| !unchanged[c])
+                    .map(|c| std::mem::take(&mut series[c]))
+                    .collect();
+                prepared.filter.apply_all(&mut changed);
+                let mut changed = changed.into_iter();
+                for c in (0..6).filter(|&c| !unchanged[c]) {
+                    series[c] = changed.next().unwrap();
+                }
+            }
+            let mut column = vec![0.0; 6 * rows];
+            for c in (0..6).filter(|&c| !unchanged[c]) {
+                let mut i = c * rows;
+                for (s, kept) in prepared.rows.iter().enumerate() {
+                    for &k in kept {
+                        column[i] = (raw[s][c][k] / floor[c] - reference[i]) / step;
+                        i += 1;
+                    }
+                }
+            }
+            column
         };
         let computed = parallel_map(&todo, self.options.threads, work);
         for (key, column) in todo.into_iter().zip(computed) {
-            self.columns[side].insert(key, (*theta, column));
+            self.columns[side].insert(key, (*theta, Column::new(column)));
         }
         coefficients
             .iter()
@@ -1003,7 +1166,7 @@ impl<'a> Linearisation<'a> {
 
     /// The regression of one side's columns and residual (paired when the side's data is),
     /// with the Huber weights of the empty model, and the number of rows they down-weight.
-    fn robust_design(&self, side: usize, columns: &[Vec<f64>], y: Vec<f64>) -> (Design, usize) {
+    fn robust_design(&self, side: usize, columns: &[Column], y: Vec<f64>) -> (Design, usize) {
         Design::paired_robust(
             to_matrix(columns, y.len()),
             DVector::from_vec(y),
@@ -1020,7 +1183,7 @@ impl<'a> Linearisation<'a> {
         coefficients: &[(Effect, usize)],
         lag_selected: bool,
         with_heldout: bool,
-    ) -> (Vec<f64>, Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>, f64) {
+    ) -> (Vec<f64>, Vec<f64>, Vec<Column>, Vec<Column>, f64) {
         let lag_index = Effect::MotorLag.range().start;
         let statics: Vec<(Effect, usize)> = coefficients
             .iter()
@@ -1085,13 +1248,13 @@ impl<'a> Linearisation<'a> {
                     .max_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
                     .map(|(i, _, column)| (grid[i], column))
                     .expect("a motor-lag grid");
-                self.lag = Some((*theta, best, column, None));
+                self.lag = Some((*theta, best, Column::new(column), None));
             }
             let (_, best, _, held) = self.lag.as_ref().unwrap();
             let best = *best;
             if with_heldout && held.is_none() {
                 let column = self.lag_column(1, theta, best, &reference_h);
-                self.lag.as_mut().unwrap().3 = Some(column);
+                self.lag.as_mut().unwrap().3 = Some(Column::new(column));
             }
             let (_, _, column_f, column_h) = self.lag.as_ref().unwrap();
             tau_best = best;
@@ -1588,6 +1751,7 @@ fn paired_data(
     data: &Data,
     options: &Options,
     declared_used: &CorrectedModel,
+    same_model: bool,
     notes: &mut Vec<String>,
 ) -> Option<(Prepared, Prepared)> {
     let rate = data.rate_hz;
@@ -1601,8 +1765,10 @@ fn paired_data(
     }
     (options.instrumented && halves_resolve).then(|| {
         (
-            data.fit.paired(options, data.decimation, declared_used),
-            data.heldout.paired(options, data.decimation, declared_used),
+            data.fit
+                .paired(options, data.decimation, declared_used, same_model),
+            data.heldout
+                .paired(options, data.decimation, declared_used, same_model),
         )
     })
 }
@@ -1611,11 +1777,11 @@ fn paired_data(
 /// notes the effects left without any; returns the kept ones and their fitting columns.
 fn screen_candidates(
     candidate_coefficients: &[(Effect, usize)],
-    fit_columns: Vec<Vec<f64>>,
+    fit_columns: Vec<Column>,
     rows_fit: f64,
     options: &Options,
     not_applicable: &mut Vec<(Effect, String)>,
-) -> (stepwise::Candidates, Vec<Vec<f64>>) {
+) -> (stepwise::Candidates, Vec<Column>) {
     let mut kept_coefficients = Vec::new();
     let mut kept_fit = Vec::new();
     for (coef, col_f) in candidate_coefficients.iter().zip(fit_columns) {
@@ -1656,7 +1822,7 @@ type Correlations = (Vec<(String, [f64; 6])>, Vec<(String, String, f64)>);
 
 fn candidate_correlations(
     y_fit: &[f64],
-    kept_fit: &[Vec<f64>],
+    kept_fit: &[Column],
     kept: &[(Effect, usize)],
     rows_per_channel: usize,
 ) -> Correlations {
@@ -1803,7 +1969,15 @@ pub fn analyse_with_commands(
 
     let (candidate_coefficients, mut not_applicable) = candidate_coefficients(options, fit, base);
     let declared_used = corrected_model(base, &zero);
-    let pairs = paired_data(&data, options, &declared_used, &mut layout_notes);
+    // The data were prepared with the declared model; the pairs reuse its rotors' wrenches
+    // unless the layout check reversed the spins.
+    let pairs = paired_data(
+        &data,
+        options,
+        &declared_used,
+        !spins_reversed,
+        &mut layout_notes,
+    );
     let (fit_pairs, heldout_pairs) = match &pairs {
         Some((f, h)) => (f, h),
         None => (fit, heldout),
@@ -1818,8 +1992,17 @@ pub fn analyse_with_commands(
         options,
         pairs.is_some() || !spins_reversed,
     );
-    let (y_fit, y_heldout, fit_columns, _, _) =
-        lin.build(&zero, &candidate_coefficients, false, true);
+    lin.residual_delay = data.sensor_delay.is_some_and(|d| d.applied_s != 0.0);
+    // The fitting columns of every candidate (to screen them); the held-out ones are
+    // computed for the kept candidates only, when the search builds its designs.
+    let (y_fit, _, fit_columns, _, _) = lin.build(&zero, &candidate_coefficients, false, false);
+    let reference_heldout = lin.reference(1, &zero);
+    let y_heldout: Vec<f64> = lin
+        .measured_heldout
+        .iter()
+        .zip(&reference_heldout)
+        .map(|(m, p)| m - p)
+        .collect();
     timer.phase("first linearisation");
     let (candidates, kept_fit) = screen_candidates(
         &candidate_coefficients,
@@ -2125,6 +2308,43 @@ mod tests {
         );
     }
 
+    /// The halves of alternate samples take the declared model's rotor wrenches from the
+    /// full-rate data they come from: the same wrenches and predictions, to the bit, as
+    /// computed afresh.
+    #[test]
+    fn halves_reuse_the_full_rate_wrenches_exactly() {
+        let preset = multirotor::Preset::shipped("crazyflie21-brushed").unwrap();
+        let mut scenario = synthetic::Scenario::new(
+            preset.clone(),
+            synthetic::Trajectory::Excitation {
+                amplitude_m: 1.6,
+                height_m: 1.0,
+            },
+            4,
+        );
+        scenario.duration_s = 3.0;
+        let log = scenario.generate().unwrap();
+        let base = preset.build().unwrap().airframe;
+        let declared = corrected_model(&base, &[0.0; model::PARAMETER_COUNT]);
+        let options = Options::default();
+        let segment = Segment::from_log(&log, 0..log.len());
+        let (full, _) = Prepared::new(vec![segment], &options, 12, &declared);
+        let (reused, fresh) = (
+            full.paired(&options, 12, &declared, true),
+            full.paired(&options, 12, &declared, false),
+        );
+        assert_eq!(reused.segments.len(), 2);
+        for s in 0..2 {
+            assert!(!reused.declared_wrenches[s].is_empty());
+            assert!(reused.declared_wrenches[s]
+                .iter()
+                .zip(&fresh.declared_wrenches[s])
+                .all(|(a, b)| a.force_n == b.force_n && a.torque_n_m == b.torque_n_m));
+            assert_eq!(reused.declared_raw[s], fresh.declared_raw[s]);
+            assert_eq!(reused.declared_filtered[s], fresh.declared_filtered[s]);
+        }
+    }
+
     #[test]
     fn an_effect_needs_one_coefficient_significant_on_its_own() {
         // Two coefficients whose errors are strongly anti-correlated: their sum is well
@@ -2248,7 +2468,8 @@ fn simulation_error(
     let mut sw = 0.0;
     let mut count = 0;
     for segment in &prepared.segments {
-        let speeds = segment.effective_speeds(model);
+        let speeds = segment.effective_speeds_flat(model);
+        let m = segment.speeds.first().map_or(0, |w| w.len());
         let dt = segment.dt_s;
         let length = (window_s / dt).round().max(1.0) as usize;
         let every = ((1.0 / dt).round() as usize).max(length);
@@ -2263,12 +2484,11 @@ fn simulation_error(
             vehicle.on_ground = false;
             let mut inputs = PlantInputsBuf::new(model);
             for k in start..start + length {
-                let w: Vec<f64> = speeds[k]
-                    .iter()
-                    .zip(&speeds[k + 1])
-                    .map(|(a, b)| 0.5 * (a + b))
-                    .collect();
-                inputs.set(w);
+                let (now, next) = (
+                    &speeds[k * m..(k + 1) * m],
+                    &speeds[(k + 1) * m..(k + 2) * m],
+                );
+                inputs.set(now, next);
                 vehicle.advance(&inputs.0, segment.time_s[k + 1] - segment.time_s[k], 1e-3);
             }
             let end = &segment.states[start + length];
@@ -2298,8 +2518,11 @@ impl PlantInputsBuf {
             wind_world_m_s: model.wind_world_m_s,
         })
     }
-    fn set(&mut self, w: Vec<f64>) {
-        self.0.rotor_speeds_rad_s = w;
+    /// The speeds between two samples: the mean of `now` and `next`.
+    fn set(&mut self, now: &[f64], next: &[f64]) {
+        let w = &mut self.0.rotor_speeds_rad_s;
+        w.clear();
+        w.extend(now.iter().zip(next).map(|(a, b)| 0.5 * (a + b)));
     }
 }
 
