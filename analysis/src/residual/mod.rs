@@ -542,28 +542,12 @@ impl Prepared {
         &self,
         model: &CorrectedModel,
         reuse: Option<&[Vec<multirotor::airframe::Wrench>]>,
-        mut keep: Option<&mut Vec<Vec<multirotor::airframe::Wrench>>>,
+        keep: Option<&mut Vec<Vec<multirotor::airframe::Wrench>>>,
         threads: usize,
     ) -> Vec<[Vec<f64>; 6]> {
-        if let Some(kept) = keep.as_mut() {
-            kept.resize_with(self.segments.len(), Vec::new);
-        }
-        self.segments
-            .iter()
-            .enumerate()
-            .map(|(i, s)| {
-                let n = s.len();
-                let mut p: [Vec<f64>; 6] = std::array::from_fn(|_| vec![0.0; n]);
-                let wrenches = match (reuse, keep.as_mut()) {
-                    (Some(r), _) => Wrenches::Reuse(&r[i]),
-                    (None, Some(k)) => Wrenches::Store(&mut k[i]),
-                    (None, None) => Wrenches::Compute,
-                };
-                s.predict_parallel(model, &mut p, wrenches, threads);
-                self.filter.apply_many(&mut p);
-                p
-            })
-            .collect()
+        let mut predictions = self.predictions_raw(model, reuse, keep, threads);
+        self.filter_all(&mut predictions);
+        predictions
     }
 
     /// Stacks per-segment channel series at the kept rows, divided by the noise floor.

@@ -687,6 +687,29 @@ pub fn pusher_capacity_n(airframe: &Airframe) -> f64 {
         .sum()
 }
 
+/// A demand drawn for the allocation's tests: the weight `weight_n` plus a thrust change,
+/// a tenth of the weight along x and torques of `torque_n_m`, each by `spread` times a draw
+/// (`draw(j)` for axis `j`); spreads of several times hover saturate on every side.
+#[cfg(test)]
+pub(crate) fn drawn_demand(
+    allocator: &Allocator,
+    weight_n: f64,
+    torque_n_m: f64,
+    spread: f64,
+    draw: impl Fn(u64) -> f64,
+) -> Vec<f64> {
+    allocator
+        .axes()
+        .iter()
+        .enumerate()
+        .map(|(j, axis)| match axis {
+            WrenchAxis::Fz => weight_n * (1.0 + 0.3 * spread * draw(j as u64)),
+            WrenchAxis::Fx => 0.1 * weight_n * spread * draw(j as u64),
+            _ => torque_n_m * spread * draw(j as u64),
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -716,16 +739,7 @@ mod tests {
                 let draw = |i: u64| crate::random::standard_normal(3, trial, i);
                 // Scale 0.2 .. 5 times hover: well inside, and saturated on every side.
                 let spread = 0.2 * 25f64.powf(crate::random::uniform(4, trial, 0));
-                let demand: Vec<f64> = allocator
-                    .axes()
-                    .iter()
-                    .enumerate()
-                    .map(|(j, axis)| match axis {
-                        WrenchAxis::Fz => weight_n * (1.0 + 0.3 * spread * draw(j as u64)),
-                        WrenchAxis::Fx => 0.1 * weight_n * spread * draw(j as u64),
-                        _ => arm * spread * draw(j as u64),
-                    })
-                    .collect();
+                let demand = drawn_demand(&allocator, weight_n, arm, spread, draw);
                 for axis in 0..k {
                     let mut sweep = OneAxisSweep::new(&allocator, &demand, axis);
                     let mut x = vec![f64::NAN; n];

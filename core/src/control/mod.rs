@@ -458,16 +458,8 @@ mod tests {
             for trial in 0..300u64 {
                 let draw = |i: u64| crate::random::standard_normal(7, trial, i);
                 let spread = 0.2 * 25f64.powf(crate::random::uniform(8, trial, 0));
-                let demand: Vec<f64> = allocator
-                    .axes()
-                    .iter()
-                    .enumerate()
-                    .map(|(j, axis)| match axis {
-                        WrenchAxis::Fz => weight_n * (1.0 + 0.3 * spread * draw(j as u64)),
-                        WrenchAxis::Fx => 0.1 * weight_n * spread * draw(j as u64),
-                        _ => torque_scale * spread * draw(j as u64),
-                    })
-                    .collect();
+                let demand =
+                    allocation::drawn_demand(&allocator, weight_n, torque_scale, spread, draw);
                 let estimate: Vec<f64> = (0..allocator.rotor_count())
                     .map(|i| hover_rad_s * (1.0 + 0.4 * draw(20 + i as u64)).max(0.05))
                     .collect();
