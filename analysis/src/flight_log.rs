@@ -718,6 +718,11 @@ const OUTLIER_HALF_WINDOW: usize = 5;
 /// Finds rotor samples far from their own running median (more than 8 robust standard
 /// deviations of that rotor's deviations, and more than 15 % of the local median), replaces
 /// each by the median and returns how many there were.
+///
+/// A run of such samples that reaches the first or the last sample is left as it is: with
+/// neighbours on one side only, a step of the speed there (the first command of a flight,
+/// say) reads exactly as an outlier, and replacing a true first speed would start a
+/// motor-lag model from the wrong state, whose transient a lag fit absorbs.
 pub fn replace_rotor_outliers(speeds: &mut [Vec<f64>]) -> usize {
     let n = speeds.len();
     let rotors = speeds.first().map_or(0, |w| w.len());
@@ -732,11 +737,16 @@ pub fn replace_rotor_outliers(speeds: &mut [Vec<f64>]) -> usize {
             .map(|(x, m)| (x - m).abs())
             .collect();
         let scale = 1.4826 * median(&mut deviations);
-        (0..n)
-            .filter(|&k| {
+        let far: Vec<bool> = (0..n)
+            .map(|k| {
                 let deviation = (series[k] - medians[k]).abs();
                 deviation > 8.0 * scale && deviation > 0.15 * medians[k].abs()
             })
+            .collect();
+        let leading = far.iter().take_while(|f| **f).count();
+        let trailing = far.iter().rev().take_while(|f| **f).count();
+        (leading..n.saturating_sub(trailing))
+            .filter(|&k| far[k])
             .map(|k| (k, medians[k]))
             .collect()
     };

@@ -98,6 +98,25 @@ fn too_few_samples_are_refused() {
     assert!(FlightLog::parse(&log_text(MIN_SAMPLES), "ok.csv", None).is_ok());
 }
 
+/// A rotor speed that differs from every later one at the log's first samples (the first
+/// command of a flight, answered from the second sample on), or from every earlier one at the
+/// last: with neighbours on one side only it cannot be told from an outlier, so it is kept as
+/// logged; the same values inside the log are replaced.
+#[test]
+fn rotor_speed_steps_at_the_log_ends_are_kept() {
+    let mut lines: Vec<String> = log_text(300).lines().map(String::from).collect();
+    for k in [0, 1, 298, 299, 150] {
+        lines[k + 2] = lines[k + 2].replacen(",2100,2100,2100,2100", ",2100,1050,2100,2100", 1);
+    }
+    let log = FlightLog::parse(&lines.join("\n"), "ends.csv", None).unwrap();
+    assert_eq!(log.rotor_outliers, 1);
+    let omega_2: Vec<f64> = log.rotor_speeds_rad_s.iter().map(|w| w[1]).collect();
+    for k in [0, 1, 298, 299] {
+        assert_eq!(omega_2[k], 1050.0, "sample {k}");
+    }
+    assert_eq!(omega_2[150], 2100.0);
+}
+
 #[test]
 fn outlier_rotor_samples_are_counted_and_replaced() {
     let mut lines: Vec<String> = log_text(300).lines().map(String::from).collect();

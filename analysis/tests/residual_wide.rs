@@ -260,3 +260,44 @@ fn the_report_leads_with_the_heldout_budget_per_channel() {
         assert_eq!((row.found_by.as_str(), row.left.as_str()), ("-", "noise"));
     }
 }
+
+/// A hidden 30 ms motor lag in short aggressive flights (3 s) at realistic and at low noise,
+/// logged at the control rate and at half of it, over eight seeds each: the lag is found
+/// with the truth inside its 95 % interval in every one, and nothing else is selected. The
+/// logs go through the reader, whose first rotor-speed sample is the hover speed before the
+/// first command: kept as logged, the lag model starts from the speeds the rotors had.
+#[test]
+fn a_hidden_motor_lag_is_inside_its_interval_for_every_seed() {
+    let declared = Preset::shipped(CF).unwrap();
+    for (log_every, noise) in [(1, 1.0), (2, 1.0), (1, 0.3)] {
+        for seed in 1..=8 {
+            let mut scenario = Scenario::new(
+                declared.clone(),
+                Trajectory::Excitation {
+                    amplitude_m: 1.6,
+                    height_m: 1.0,
+                },
+                seed,
+            );
+            scenario.duration_s = 3.0;
+            scenario.rate_hz = 500.0 * log_every as f64;
+            scenario.log_every = log_every;
+            let mut sensors = SensorNoise::realistic();
+            sensors.accel_m_s2 *= noise;
+            sensors.gyro_rad_s *= noise;
+            sensors.rotor_rad_s *= noise;
+            scenario.noise = sensors;
+            let truth = scenario.hide(Effect::MotorLag).truth_coefficients[0].1;
+            let text = scenario.generate().unwrap().to_canonical_csv();
+            let log = FlightLog::parse(&text, "lag.csv", None).unwrap();
+            let a = analyse(&declared, &[log], &[], &Options::default()).unwrap();
+            let case = format!("seed {seed}, logged every {log_every}, noise x{noise}");
+            assert_eq!(names(&a), ["motor_lag"], "{case}");
+            let (_, lo, hi) = a.selected[0].ci95[0];
+            assert!(
+                lo <= truth && truth <= hi,
+                "{case}: truth {truth} s outside [{lo}, {hi}] s"
+            );
+        }
+    }
+}

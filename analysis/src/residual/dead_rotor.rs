@@ -138,6 +138,10 @@ fn peers(airframe: &multirotor::airframe::Airframe) -> Vec<Vec<usize>> {
 
 /// Lags tried (s).
 const LAG_GRID_S: [f64; 8] = [0.01, 0.02, 0.03, 0.045, 0.06, 0.08, 0.1, 0.13];
+/// Time at a log's start left out of the motor model's error (s): the transient of a
+/// model started from the wrong speed falls below a twentieth of its start in that time
+/// for lags up to 30 ms.
+const START_S: f64 = 0.1;
 /// Smallest duty at which a motor's speed says anything about the supply.
 const MIN_DUTY: f64 = 0.05;
 
@@ -235,9 +239,14 @@ pub fn substitute(
             })
             .collect()
     };
+    // The model starts at the steady speed of the first duty, the rotors at whatever speed
+    // they had: at a flight that starts with a step of the command the two differ by most of
+    // the speed, and that start's transient, shortest at the shortest lag, would decide the
+    // lag. The first START_S are left out of every lag's error alike.
+    let start = ((START_S / dt).ceil() as usize).min(n / 4);
     let relative_error = |r: usize, predicted: &[f64]| -> f64 {
         let (mut se, mut ss) = (0.0, 0.0);
-        for k in 0..n {
+        for k in start..n {
             if airborne[k] {
                 let w = log.rotor_speeds_rad_s[k][r];
                 se += (predicted[k] - w).powi(2);

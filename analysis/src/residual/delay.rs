@@ -453,6 +453,12 @@ pub(super) fn estimate(
             best_lag = (min, tau);
         }
     }
+    // A lag shorter than one sample is not resolved (the motor-lag candidate refuses one
+    // too): it is what a step of the speeds between two samples looks like, the plant
+    // ramping through it, and taken as a lag it would take a share of the delay.
+    if best_lag.1 < dt {
+        best_lag.1 = 0.0;
+    }
     let series = series_for(best_lag.1, false);
     // Quarter-sample shifts over the range at that lag.
     let steps = ((hi - lo) * 4.0).ceil().max(1.0) as usize;
