@@ -228,8 +228,9 @@ pub(crate) struct RotorMomentum {
 /// share of the reaction: 2^-31, far below what the rotor speeds resolve.
 const REACTION_TOLERANCE: f64 = 1.0 / (1u64 << 31) as f64;
 
-/// The most root-finding steps of that yaw torque. Each step at least halves the bracket
-/// once in every two steps, so the tolerance is reached well within this.
+/// The most root-finding steps of that yaw torque: a bound on the loop only. Regula falsi
+/// with the Illinois modification converges superlinearly on a bracketed root, and a guess
+/// that falls outside the bracket is replaced by its midpoint.
 const REACTION_MAX_STEPS: usize = 64;
 
 /// The time constant a controller's estimate of the rotor speeds lags its commands by when
